@@ -1,0 +1,20 @@
+//! The shared vocabulary of Cataglyph.
+//!
+//! Every crate of the navigation stack speaks in these types: a [`Bearing`] is the
+//! direction towards a feature seen from the robot, a [`Feature`] is a bearing with
+//! the scale and descriptor that came with it, a [`Pose2`] is the robot on the
+//! floor, and [`angle`] holds the few pieces of angle maths the paper relies on
+//! (the angular difference of Eq. 6 among them).
+//!
+//! Conventions: angles are radians; azimuth is counter-clockwise from the robot's
+//! forward axis; the world frame has x forward, y left, z up; lengths are metres.
+#![deny(missing_docs)]
+
+pub mod angle;
+mod bearing;
+mod feature;
+mod pose;
+
+pub use bearing::Bearing;
+pub use feature::{Descriptor, Feature};
+pub use pose::Pose2;

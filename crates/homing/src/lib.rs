@@ -1,0 +1,24 @@
+//! Average Landmark Vector homing (Lambrinos et al.), as the paper uses it.
+//!
+//! - [`AverageLandmarkVector`]: Eq. 3, the mean of the floor-plane unit vectors
+//!   towards the features of a [`Snapshot`];
+//! - [`home_vector`]: Eq. 5, `ALV(current) - ALV(home)`, after both snapshots are
+//!   turned into the common compass frame (each comes with the heading it was
+//!   taken at);
+//! - [`HomingController`]: the paper's rules for when the home vector gives no
+//!   direction (zero vector: a small random step; empty projection: the previous
+//!   vector, a bounded number of times in a row);
+//! - [`ElevationBand`]: which features take part (all, upper or lower half, or a
+//!   band about the horizon);
+//! - [`metrics`]: Eq. 6 per homing task, Eq. 7 over a set of places, and the other
+//!   figures of the paper's tables.
+#![deny(missing_docs)]
+
+mod alv;
+mod band;
+mod controller;
+pub mod metrics;
+
+pub use alv::{home_vector, AverageLandmarkVector, HomeVector, HomingError, Snapshot};
+pub use band::{ElevationBand, ParseBandError};
+pub use controller::{HomingController, HomingFailure, Step, StepKind};

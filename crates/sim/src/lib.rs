@@ -1,0 +1,12 @@
+//! Simulated worlds for Cataglyph.
+//!
+//! [`point_world`] is the simulation of the paper's Section 4.1: a rectangular
+//! room whose walls carry feature points, a robot that sees only their bearings,
+//! disturbances on every projection (noise, occlusion, extra features), and ALV
+//! homing runs from start to goal under the paper's three failure limits.
+//! [`experiments`] runs the paper's sweeps over those disturbances.
+#![deny(missing_docs)]
+
+pub mod experiments;
+pub mod plot;
+pub mod point_world;
