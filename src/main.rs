@@ -1,5 +1,6 @@
 //! `cataglyph`: the command line of the Cataglyph navigation stack.
 
+mod render;
 mod sim;
 
 use std::process::ExitCode;
@@ -20,6 +21,9 @@ enum Command {
     /// Simulations: the paper's point world (Section 4.1).
     #[command(subcommand)]
     Sim(sim::SimCommand),
+    /// Images of the textured worlds: panoramas, grids of them, pan-tilt views.
+    #[command(subcommand)]
+    Render(render::RenderCommand),
 }
 
 fn main() -> ExitCode {
@@ -45,6 +49,7 @@ fn main() -> ExitCode {
     };
     let result = match cli.command {
         Command::Sim(cmd) => sim::run(cmd),
+        Command::Render(cmd) => render::run(cmd),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

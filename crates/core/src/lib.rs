@@ -12,7 +12,10 @@
 
 pub mod angle;
 mod bearing;
+pub mod data;
+pub mod dataset;
 mod feature;
+pub mod geometry;
 mod pose;
 
 pub use bearing::Bearing;

@@ -5,8 +5,11 @@
 //! disturbances on every projection (noise, occlusion, extra features), and ALV
 //! homing runs from start to goal under the paper's three failure limits.
 //! [`experiments`] runs the paper's sweeps over those disturbances.
+//! [`render`] paints rooms with real photographs and renders the paper's cameras
+//! in them: panoramas, pinhole views on a pan-tilt unit, mirror images, grids.
 #![deny(missing_docs)]
 
 pub mod experiments;
 pub mod plot;
 pub mod point_world;
+pub mod render;

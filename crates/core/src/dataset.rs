@@ -1,0 +1,436 @@
+//! Data sets of panoramas: a folder of images with `database_entries.csv`
+//! (`X [mm], Y [mm], Z [mm], Heading [degrees], Filename`, the convention of the
+//! BoB robotics image databases) and `dataset.json` (the image geometry).
+//! Plain grids of files named `<x>_<y>.<ext>` load too, given a spacing.
+
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+
+use serde::{Deserialize, Serialize};
+
+use crate::geometry::{GeometryError, ImageGeometry};
+use crate::Pose2;
+
+/// The name of the entries file.
+pub const ENTRIES_FILE: &str = "database_entries.csv";
+/// The name of the geometry file.
+pub const INFO_FILE: &str = "dataset.json";
+/// The header of the entries file as written.
+pub const ENTRIES_HEADER: &str = "X [mm], Y [mm], Z [mm], Heading [degrees], Filename";
+
+/// What can go wrong reading or writing a data set.
+#[derive(Debug, thiserror::Error)]
+pub enum DatasetError {
+    /// A file could not be read or written.
+    #[error("{path}: {source}")]
+    Io {
+        /// The file.
+        path: PathBuf,
+        /// The cause.
+        source: std::io::Error,
+    },
+    /// `dataset.json` is not valid.
+    #[error("{path}: {message}")]
+    Info {
+        /// The file.
+        path: PathBuf,
+        /// What is wrong.
+        message: String,
+    },
+    /// A line of the entries file is not valid.
+    #[error("{path}:{line}: {message}")]
+    Entries {
+        /// The file.
+        path: PathBuf,
+        /// Line number, from 1.
+        line: usize,
+        /// What is wrong.
+        message: String,
+    },
+    /// The data set holds no image.
+    #[error("{0}: the data set holds no image")]
+    Empty(PathBuf),
+    /// The geometry does not describe an image.
+    #[error("{path}: {source}")]
+    Geometry {
+        /// The file.
+        path: PathBuf,
+        /// The cause.
+        source: GeometryError,
+    },
+}
+
+/// The contents of `dataset.json`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct DatasetInfo {
+    /// How the pixels of every image map to bearings.
+    pub geometry: ImageGeometry,
+    /// Where the images came from (free text: a world and its settings, a robot).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub source: Option<String>,
+}
+
+/// One image of a data set and where it was taken.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct DatasetEntry {
+    /// Position (metres) and compass heading (radians) of the camera; column 0 of
+    /// the image looks along the heading.
+    pub pose: Pose2,
+    /// Camera height, metres.
+    pub z: f64,
+    /// The image file, relative to the data set's folder.
+    pub file: PathBuf,
+}
+
+impl DatasetEntry {
+    /// The file name without its extension: the place's name.
+    pub fn name(&self) -> String {
+        self.file
+            .file_stem()
+            .map(|s| s.to_string_lossy().into_owned())
+            .unwrap_or_default()
+    }
+}
+
+/// A data set: its folder, its geometry and its images.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Dataset {
+    /// The folder holding the images.
+    pub root: PathBuf,
+    /// `dataset.json`.
+    pub info: DatasetInfo,
+    /// The images, in file order.
+    pub entries: Vec<DatasetEntry>,
+}
+
+impl Dataset {
+    /// Reads `dataset.json` and `database_entries.csv` from `dir`.
+    pub fn load(dir: &Path) -> Result<Self, DatasetError> {
+        let info = read_info(dir)?;
+        let path = dir.join(ENTRIES_FILE);
+        let text = read(&path)?;
+        let entries = parse_entries(&text, &path)?;
+        if entries.is_empty() {
+            return Err(DatasetError::Empty(dir.to_path_buf()));
+        }
+        Ok(Self {
+            root: dir.to_path_buf(),
+            info,
+            entries,
+        })
+    }
+
+    /// Reads a plain grid: every file of `dir` named `<x>_<y>.<ext>` (integers,
+    /// an image extension) is the place (x * spacing, y * spacing), heading 0.
+    /// The geometry comes from `dir/dataset.json` unless `geometry` is given.
+    pub fn load_grid(
+        dir: &Path,
+        spacing: f64,
+        geometry: Option<ImageGeometry>,
+    ) -> Result<Self, DatasetError> {
+        if !(spacing.is_finite() && spacing > 0.0) {
+            return Err(DatasetError::Info {
+                path: dir.to_path_buf(),
+                message: format!("grid spacing must be positive, got {spacing}"),
+            });
+        }
+        let info = match geometry {
+            Some(geometry) => DatasetInfo {
+                geometry,
+                source: None,
+            },
+            None => read_info(dir)?,
+        };
+        let io = |source| DatasetError::Io {
+            path: dir.to_path_buf(),
+            source,
+        };
+        let mut cells = Vec::new();
+        for item in std::fs::read_dir(dir).map_err(io)? {
+            let name = item.map_err(io)?.file_name();
+            if let Some((x, y)) = grid_cell(&name.to_string_lossy()) {
+                cells.push((x, y, PathBuf::from(name)));
+            }
+        }
+        cells.sort();
+        if cells.is_empty() {
+            return Err(DatasetError::Empty(dir.to_path_buf()));
+        }
+        let entries = cells
+            .into_iter()
+            .map(|(x, y, file)| DatasetEntry {
+                pose: Pose2::new(f64::from(x) * spacing, f64::from(y) * spacing, 0.0),
+                z: 0.0,
+                file,
+            })
+            .collect();
+        Ok(Self {
+            root: dir.to_path_buf(),
+            info,
+            entries,
+        })
+    }
+
+    /// Writes `dataset.json` and `database_entries.csv` into the root folder
+    /// (the images are the caller's). Each file is written whole to a temporary
+    /// name, then renamed, so that a crash never leaves half a file.
+    pub fn write_index(&self) -> Result<(), DatasetError> {
+        let info = serde_json::to_string_pretty(&self.info).expect("the info serialises");
+        write_atomic(&self.root.join(INFO_FILE), info.as_bytes())?;
+        let mut csv = String::from(ENTRIES_HEADER);
+        csv.push('\n');
+        for e in &self.entries {
+            let _ = writeln!(
+                csv,
+                "{}, {}, {}, {}, {}",
+                round_mm(e.pose.x * 1000.0),
+                round_mm(e.pose.y * 1000.0),
+                round_mm(e.z * 1000.0),
+                round_mm(e.pose.heading.to_degrees()),
+                e.file.display()
+            );
+        }
+        write_atomic(&self.root.join(ENTRIES_FILE), csv.as_bytes())
+    }
+
+    /// The full path of entry `i`'s image.
+    pub fn image_path(&self, i: usize) -> PathBuf {
+        self.root.join(&self.entries[i].file)
+    }
+}
+
+/// Numbers without binary noise (1500 rather than 1500.0000000000002), to 1e-9.
+fn round_mm(v: f64) -> f64 {
+    (v * 1e9).round() / 1e9
+}
+
+fn read(path: &Path) -> Result<String, DatasetError> {
+    std::fs::read_to_string(path).map_err(|source| DatasetError::Io {
+        path: path.to_path_buf(),
+        source,
+    })
+}
+
+fn read_info(dir: &Path) -> Result<DatasetInfo, DatasetError> {
+    let path = dir.join(INFO_FILE);
+    let text = read(&path)?;
+    let info: DatasetInfo = serde_json::from_str(&text).map_err(|e| DatasetError::Info {
+        path: path.clone(),
+        message: e.to_string(),
+    })?;
+    info.geometry
+        .validate()
+        .map_err(|source| DatasetError::Geometry { path, source })?;
+    Ok(info)
+}
+
+fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), DatasetError> {
+    let tmp = path.with_extension("tmp");
+    let io = |source| DatasetError::Io {
+        path: path.to_path_buf(),
+        source,
+    };
+    std::fs::write(&tmp, bytes).map_err(io)?;
+    std::fs::rename(&tmp, path).map_err(io)
+}
+
+const IMAGE_EXTENSIONS: &[&str] = &["png", "jpg", "jpeg", "bmp", "pgm", "ppm", "tif", "tiff"];
+
+/// `<x>_<y>.<image extension>` -> (x, y).
+fn grid_cell(name: &str) -> Option<(i32, i32)> {
+    let (stem, ext) = name.rsplit_once('.')?;
+    if !IMAGE_EXTENSIONS.contains(&ext.to_ascii_lowercase().as_str()) {
+        return None;
+    }
+    let (x, y) = stem.split_once('_')?;
+    Some((x.parse().ok()?, y.parse().ok()?))
+}
+
+/// Parses the entries file: columns found by their header names, so that files
+/// with more columns (as BoB robotics writes them) load too.
+fn parse_entries(text: &str, path: &Path) -> Result<Vec<DatasetEntry>, DatasetError> {
+    let err = |line: usize, message: String| DatasetError::Entries {
+        path: path.to_path_buf(),
+        line,
+        message,
+    };
+    let mut lines = text
+        .lines()
+        .enumerate()
+        .filter(|(_, l)| !l.trim().is_empty());
+    let Some((_, header)) = lines.next() else {
+        return Ok(Vec::new());
+    };
+    let names: Vec<&str> = header.split(',').map(str::trim).collect();
+    let column = |want: &str| {
+        names
+            .iter()
+            .position(|n| n.eq_ignore_ascii_case(want))
+            .ok_or_else(|| err(1, format!("no column '{want}' in the header")))
+    };
+    let (cx, cy, cz, ch, cf) = (
+        column("X [mm]")?,
+        column("Y [mm]")?,
+        column("Z [mm]")?,
+        column("Heading [degrees]")?,
+        column("Filename")?,
+    );
+    let mut entries = Vec::new();
+    for (i, line) in lines {
+        let line_no = i + 1;
+        let fields: Vec<&str> = line.split(',').map(str::trim).collect();
+        if fields.len() != names.len() {
+            return Err(err(
+                line_no,
+                format!("{} fields, the header has {}", fields.len(), names.len()),
+            ));
+        }
+        let num = |c: usize| -> Result<f64, DatasetError> {
+            fields[c]
+                .parse::<f64>()
+                .ok()
+                .filter(|v| v.is_finite())
+                .ok_or_else(|| {
+                    err(
+                        line_no,
+                        format!("'{}' is not a number ({})", fields[c], names[c]),
+                    )
+                })
+        };
+        let file = PathBuf::from(fields[cf]);
+        if fields[cf].is_empty()
+            || file.is_absolute()
+            || file.components().any(|c| c.as_os_str() == "..")
+        {
+            return Err(err(
+                line_no,
+                format!("'{}' is not a file name inside the data set", fields[cf]),
+            ));
+        }
+        entries.push(DatasetEntry {
+            pose: Pose2::new(num(cx)? / 1000.0, num(cy)? / 1000.0, num(ch)?.to_radians()),
+            z: num(cz)? / 1000.0,
+            file,
+        });
+    }
+    Ok(entries)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn temp(name: &str) -> PathBuf {
+        let d =
+            std::env::temp_dir().join(format!("cataglyph-dataset-{name}-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&d);
+        std::fs::create_dir_all(&d).unwrap();
+        d
+    }
+
+    #[test]
+    fn write_then_load_round_trip() {
+        let dir = temp("round");
+        let ds = Dataset {
+            root: dir.clone(),
+            info: DatasetInfo {
+                geometry: ImageGeometry::cylindrical(720, 180, 1.2),
+                source: Some("test".into()),
+            },
+            entries: vec![
+                DatasetEntry {
+                    pose: Pose2::new(1.5, 0.3, 0.0),
+                    z: 1.0,
+                    file: "0_0.png".into(),
+                },
+                DatasetEntry {
+                    pose: Pose2::new(-2.0, 4.25, 1.0),
+                    z: 1.0,
+                    file: "a b.png".into(),
+                },
+            ],
+        };
+        ds.write_index().unwrap();
+        let back = Dataset::load(&dir).unwrap();
+        assert_eq!(back.info, ds.info);
+        for (a, b) in back.entries.iter().zip(&ds.entries) {
+            assert_eq!(a.file, b.file);
+            assert!((a.pose.x - b.pose.x).abs() < 1e-9 && (a.pose.y - b.pose.y).abs() < 1e-9);
+            assert!((a.pose.heading - b.pose.heading).abs() < 1e-9 && (a.z - b.z).abs() < 1e-9);
+        }
+        assert_eq!(back.entries[1].name(), "a b");
+        std::fs::remove_dir_all(dir).unwrap();
+    }
+
+    #[test]
+    fn bob_style_entries_with_more_columns_load() {
+        let text = "X [mm], Y [mm], Z [mm], Heading [degrees], Filename, Grid X, Grid Y\n\
+                    100, 200, 0, 90, image_0.jpg, 0, 0\n";
+        let e = parse_entries(text, Path::new("x.csv")).unwrap();
+        assert_eq!(e.len(), 1);
+        assert!((e[0].pose.y - 0.2).abs() < 1e-12);
+        assert!((e[0].pose.heading - std::f64::consts::FRAC_PI_2).abs() < 1e-12);
+    }
+
+    #[test]
+    fn bad_entries_name_the_line() {
+        for (text, word) in [
+            ("X [mm], Y [mm], Filename\n1, 2, a.png\n", "Z [mm]"),
+            (
+                "X [mm], Y [mm], Z [mm], Heading [degrees], Filename\n1, 2, 3, x, a.png\n",
+                ":2:",
+            ),
+            (
+                "X [mm], Y [mm], Z [mm], Heading [degrees], Filename\n1, 2, 3\n",
+                "fields",
+            ),
+            (
+                "X [mm], Y [mm], Z [mm], Heading [degrees], Filename\n1, 2, 3, 4, ../a.png\n",
+                "inside",
+            ),
+            (
+                "X [mm], Y [mm], Z [mm], Heading [degrees], Filename\n1, 2, 3, inf, a.png\n",
+                "number",
+            ),
+        ] {
+            let e = parse_entries(text, Path::new("x.csv"))
+                .unwrap_err()
+                .to_string();
+            assert!(e.contains(word), "{e} should contain {word}");
+        }
+    }
+
+    #[test]
+    fn grid_and_errors() {
+        let dir = temp("grid");
+        for name in ["0_0.png", "1_0.png", "0_-1.jpg", "notes.txt", "x_1.png"] {
+            std::fs::write(dir.join(name), b"").unwrap();
+        }
+        let g =
+            Dataset::load_grid(&dir, 0.3, Some(ImageGeometry::cylindrical(10, 10, 1.0))).unwrap();
+        assert_eq!(g.entries.len(), 3);
+        assert!((g.entries[0].pose.y + 0.3).abs() < 1e-12);
+        assert!(Dataset::load_grid(&dir, 0.0, None).is_err());
+        // no dataset.json: the error names it
+        let e = Dataset::load_grid(&dir, 0.3, None).unwrap_err().to_string();
+        assert!(e.contains(INFO_FILE), "{e}");
+        let e = Dataset::load(&dir).unwrap_err().to_string();
+        assert!(e.contains(INFO_FILE), "{e}");
+        std::fs::write(
+            dir.join(INFO_FILE),
+            "{\"geometry\": {\"kind\": \"cylindrical\"}}",
+        )
+        .unwrap();
+        assert!(matches!(
+            Dataset::load(&dir),
+            Err(DatasetError::Info { .. })
+        ));
+        let empty = temp("empty");
+        assert!(matches!(
+            Dataset::load_grid(&empty, 1.0, Some(ImageGeometry::cylindrical(10, 10, 1.0))),
+            Err(DatasetError::Empty(_))
+        ));
+        std::fs::remove_dir_all(dir).unwrap();
+        std::fs::remove_dir_all(empty).unwrap();
+    }
+}
