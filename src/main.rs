@@ -1,6 +1,8 @@
 //! `cataglyph`: the command line of the Cataglyph navigation stack.
 
+mod ptu;
 mod render;
+mod robot;
 mod sim;
 
 use std::process::ExitCode;
@@ -24,6 +26,12 @@ enum Command {
     /// Images of the textured worlds: panoramas, grids of them, pan-tilt views.
     #[command(subcommand)]
     Render(render::RenderCommand),
+    /// The robot: the Pioneer over P2OS, and simulators of it and its pan-tilt unit.
+    #[command(subcommand)]
+    Robot(robot::RobotCommand),
+    /// The PTU-46 pan-tilt unit.
+    #[command(subcommand)]
+    Ptu(ptu::PtuCommand),
 }
 
 fn main() -> ExitCode {
@@ -50,6 +58,8 @@ fn main() -> ExitCode {
     let result = match cli.command {
         Command::Sim(cmd) => sim::run(cmd),
         Command::Render(cmd) => render::run(cmd),
+        Command::Robot(cmd) => robot::run(cmd),
+        Command::Ptu(cmd) => ptu::run(cmd),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

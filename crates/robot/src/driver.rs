@@ -1,0 +1,579 @@
+//! The P2OS driver: a task that owns the link, reads SIPs into a shared state,
+//! writes commands, keeps the robot alive, notices a lost link and stops the
+//! robot on the way out.
+
+use std::f64::consts::PI;
+use std::io::Write;
+use std::sync::{Arc, Mutex};
+use std::time::Duration;
+
+use cataglyph_core::angle::wrap_pi;
+use tokio::io::AsyncReadExt;
+use tokio::sync::{broadcast, mpsc, oneshot};
+use tokio::task::JoinHandle;
+use tokio::time::{Instant, MissedTickBehavior};
+
+use crate::codec::{Packet, StreamDecoder};
+use crate::commands::Command;
+use crate::error::{Result, RobotError};
+use crate::handshake::{connect, write_command, Connected, P2osConfig};
+use crate::identity::{RobotConfig, RobotIdentity, CONFIG_ID};
+use crate::sip::{Odometry, RobotParams, Sip, FLAG_ESTOP, FLAG_MOTORS};
+use crate::traits::{BaseState, BoxFuture, Compass, LinkState, MobileBase};
+use crate::transport::{Endpoint, Link};
+
+/// Margins of the check that refuses SIPs a robot cannot have sent: speeds
+/// beyond 1.5 times the top speeds, plus slack for bunched arrivals.
+const PLAUSIBLE_SPEED_FACTOR: f64 = 1.5;
+const PLAUSIBLE_SLACK_S: f64 = 0.2;
+/// After this many SIPs refused in a row the odometry starts afresh from the
+/// robot's counters (the robot really is where it says, e.g. after SETO).
+const REANCHOR_AFTER: u32 = 3;
+
+enum Request {
+    Send(Command),
+    /// Motion commands that the keep-alive re-sends; empty: PULSE.
+    Motion(Vec<Command>),
+    Config(oneshot::Sender<RobotConfig>),
+    Shutdown(String, oneshot::Sender<()>),
+}
+
+/// The state shared by the link task and the users of the driver.
+struct Shared {
+    params: RobotParams,
+    inner: Mutex<Tracked>,
+    updates: broadcast::Sender<BaseState>,
+}
+
+struct Tracked {
+    state: BaseState,
+    odometry: Odometry,
+    last_accepted: Option<Instant>,
+    refused_in_a_row: u32,
+}
+
+impl Shared {
+    fn set_link(&self, link: LinkState) {
+        let mut t = self.inner.lock().unwrap();
+        t.state.link = link;
+        let _ = self.updates.send(t.state.clone());
+    }
+
+    fn link(&self) -> LinkState {
+        self.inner.lock().unwrap().state.link.clone()
+    }
+
+    /// Takes a SIP into the state unless it is physically impossible.
+    fn take_sip(&self, sip: &Sip, now: Instant, dec: &StreamDecoder) {
+        let p = &self.params;
+        let mut t = self.inner.lock().unwrap();
+        let candidate = t.odometry.peek(sip);
+        if let Some(at) = t.last_accepted {
+            let dt = (now - at).as_secs_f64() + PLAUSIBLE_SLACK_S;
+            let moved = t.state.pose.distance_to(&candidate);
+            let turned = wrap_pi(candidate.heading - t.state.pose.heading).abs();
+            let max_move = p.top_vel_mm_s / 1000.0 * PLAUSIBLE_SPEED_FACTOR * dt;
+            let max_turn = p.top_rot_vel_deg_s.to_radians() * PLAUSIBLE_SPEED_FACTOR * dt;
+            if (moved > max_move || turned > max_turn) && t.refused_in_a_row < REANCHOR_AFTER {
+                t.refused_in_a_row += 1;
+                t.state.implausible += 1;
+                t.state.link_stats = dec.stats();
+                return;
+            }
+            if t.refused_in_a_row >= REANCHOR_AFTER {
+                tracing::warn!(
+                    "odometry jumped and stayed: starting afresh from the robot's counters"
+                );
+                t.odometry.reset();
+            }
+        }
+        t.refused_in_a_row = 0;
+        t.last_accepted = Some(now);
+        let pose = t.odometry.accept(sip);
+        let s = &mut t.state;
+        s.pose = pose;
+        let k = 1.0 / 1000.0;
+        let (l, r) = (
+            f64::from(sip.left_vel) * p.vel_conv,
+            f64::from(sip.right_vel) * p.vel_conv,
+        );
+        let (v, w) = p.body_of(l, r);
+        s.velocity = v * k;
+        s.rot_velocity = w;
+        s.wheels = (l * k, r * k);
+        s.battery_volts = f64::from(sip.battery) / 10.0;
+        s.stalled = (sip.left_stalled(), sip.right_stalled());
+        s.front_bumpers = sip.front_bumpers();
+        s.rear_bumpers = sip.rear_bumpers();
+        s.motors_enabled = sip.flags & FLAG_MOTORS != 0;
+        s.estop = sip.flags & FLAG_ESTOP != 0;
+        s.moving = sip.moving;
+        // The compass turns clockwise; the project's angles turn counter-clockwise.
+        s.compass = sip.compass_deg().map(|d| wrap_pi(-d.to_radians()));
+        for (n, range) in &sip.sonar {
+            let m = f64::from(*range) * p.range_conv_mm / 1000.0;
+            match s.sonar.iter_mut().find(|(k, _)| k == n) {
+                Some(slot) => slot.1 = m,
+                None => s.sonar.push((*n, m)),
+            }
+        }
+        s.sips += 1;
+        s.link_stats = dec.stats();
+        let _ = self.updates.send(t.state.clone());
+    }
+}
+
+struct Session {
+    tx: mpsc::UnboundedSender<Request>,
+    task: JoinHandle<()>,
+    ctrl_c: Option<JoinHandle<()>>,
+    /// A duplicate of the link's descriptor, for STOP and CLOSE on drop.
+    emergency: Option<std::fs::File>,
+}
+
+/// A Pioneer robot over P2OS, on a serial port or a TCP simulator.
+pub struct P2osRobot {
+    endpoint: Endpoint,
+    config: P2osConfig,
+    identity: RobotIdentity,
+    baud: Option<u32>,
+    shared: Arc<Shared>,
+    session: Mutex<Option<Session>>,
+}
+
+fn farewell() -> Vec<u8> {
+    let mut out = Vec::new();
+    for c in [Command::Stop, Command::Close] {
+        out.extend(c.to_packet().and_then(|p| p.encode()).unwrap_or_default());
+    }
+    out
+}
+
+impl P2osRobot {
+    /// Connects: `/dev/ttyUSB0`, `/dev/pts/N` or `tcp://host:port`.
+    pub async fn connect(address: &str, config: P2osConfig) -> Result<P2osRobot> {
+        let endpoint = Endpoint::parse(address)?;
+        let c = connect(&endpoint, &config).await?;
+        let (updates, _) = broadcast::channel(64);
+        let shared = Arc::new(Shared {
+            params: c.params,
+            inner: Mutex::new(Tracked {
+                state: BaseState::initial(),
+                odometry: Odometry::new(c.params),
+                last_accepted: None,
+                refused_in_a_row: 0,
+            }),
+            updates,
+        });
+        let robot = P2osRobot {
+            endpoint,
+            identity: c.identity.clone(),
+            baud: c.baud,
+            shared,
+            session: Mutex::new(None),
+            config,
+        };
+        robot.start(c);
+        Ok(robot)
+    }
+
+    fn start(&self, c: Connected) {
+        let (tx, rx) = mpsc::unbounded_channel();
+        let emergency = c.link.duplicate().ok();
+        let ctrl_c = self.config.stop_on_ctrl_c.then(|| {
+            let tx = tx.clone();
+            tokio::spawn(async move {
+                if tokio::signal::ctrl_c().await.is_ok() {
+                    let (ack, done) = oneshot::channel();
+                    let _ = tx.send(Request::Shutdown("interrupted (Ctrl-C)".into(), ack));
+                    let _ = done.await;
+                }
+            })
+        });
+        let task = tokio::spawn(run_link(
+            c.link,
+            c.decoder,
+            c.backlog,
+            rx,
+            self.shared.clone(),
+            self.config.clone(),
+        ));
+        self.shared.set_link(LinkState::Up);
+        *self.session.lock().unwrap() = Some(Session {
+            tx,
+            task,
+            ctrl_c,
+            emergency,
+        });
+    }
+
+    /// The robot's name, class and subclass.
+    pub fn identity(&self) -> &RobotIdentity {
+        &self.identity
+    }
+
+    /// The conversion factors in use.
+    pub fn params(&self) -> RobotParams {
+        self.shared.params
+    }
+
+    /// The serial rate found by the handshake (`None` over TCP).
+    pub fn baud(&self) -> Option<u32> {
+        self.baud
+    }
+
+    fn request(&self, r: Request) -> Result<()> {
+        match self.shared.link() {
+            LinkState::Up => {}
+            LinkState::Lost(why) => return Err(RobotError::LinkLost(why)),
+            LinkState::Closed(why) => return Err(RobotError::Closed(why)),
+        }
+        let guard = self.session.lock().unwrap();
+        let s = guard
+            .as_ref()
+            .ok_or_else(|| RobotError::Closed("not connected".into()))?;
+        s.tx.send(r)
+            .map_err(|_| RobotError::LinkLost("the link task has ended".into()))
+    }
+
+    /// Sends one command as it is. HOSTBAUD is refused: the driver would lose
+    /// the robot; the handshake finds the robot's rate instead.
+    pub fn send(&self, c: Command) -> Result<()> {
+        if matches!(c, Command::HostBaud(_)) {
+            return Err(RobotError::OutOfRange(
+                "HOSTBAUD would cut the link; connect at the robot's rate instead".into(),
+            ));
+        }
+        // Check the argument here, where the caller can see the error.
+        c.to_packet()?.encode()?;
+        if matches!(c, Command::SetO) {
+            self.shared.inner.lock().unwrap().odometry.reset();
+        }
+        let stops = matches!(
+            c,
+            Command::Stop
+                | Command::EStop
+                | Command::Head(_)
+                | Command::DHead(_)
+                | Command::Move(_)
+        );
+        self.request(Request::Send(c))?;
+        if stops {
+            // A new motion mode: the keep-alive must not bring the old velocity back.
+            self.request(Request::Motion(Vec::new()))?;
+        }
+        Ok(())
+    }
+
+    /// Drives the wheels independently, m/s (VEL2, in steps of the VEL2 divisor).
+    pub fn set_wheels(&self, left: f64, right: f64) -> Result<()> {
+        let div = self.shared.params.vel2_divisor;
+        let unit = |v: f64| -> Result<i8> {
+            let u = (v * 1000.0 / div).round();
+            if u.abs() <= 127.0 {
+                Ok(u as i8)
+            } else {
+                Err(RobotError::OutOfRange(format!("wheel speed {v} m/s")))
+            }
+        };
+        let c = Command::Vel2 {
+            left: unit(left)?,
+            right: unit(right)?,
+        };
+        self.request(Request::Send(c.clone()))?;
+        self.request(Request::Motion(vec![c]))
+    }
+
+    /// Asks for the configuration packet.
+    pub async fn config(&self) -> Result<RobotConfig> {
+        let (tx, rx) = oneshot::channel();
+        self.request(Request::Config(tx))?;
+        tokio::time::timeout(Duration::from_secs(2), rx)
+            .await
+            .map_err(|_| RobotError::Timeout("no configuration packet in 2 s".into()))?
+            .map_err(|_| RobotError::LinkLost("the link task has ended".into()))
+    }
+
+    /// Stops the robot, closes the session and ends the link task.
+    pub async fn shutdown(&self) -> Result<()> {
+        let (ack, done) = oneshot::channel();
+        if self
+            .request(Request::Shutdown("shut down".into(), ack))
+            .is_ok()
+        {
+            let _ = tokio::time::timeout(Duration::from_secs(2), done).await;
+        }
+        let session = self.session.lock().unwrap().take();
+        if let Some(s) = session {
+            if let Some(c) = s.ctrl_c {
+                c.abort();
+            }
+            let _ = tokio::time::timeout(Duration::from_secs(2), s.task).await;
+        }
+        Ok(())
+    }
+
+    /// Connects again after a lost link, with a fresh handshake; the odometry
+    /// goes on from where it was.
+    pub async fn reconnect(&self) -> Result<()> {
+        let old = self.session.lock().unwrap().take();
+        if let Some(s) = old {
+            s.task.abort();
+            if let Some(c) = s.ctrl_c {
+                c.abort();
+            }
+        }
+        let c = connect(&self.endpoint, &self.config).await?;
+        if c.identity != self.identity {
+            return Err(RobotError::Handshake {
+                port: self.endpoint.to_string(),
+                reason: format!(
+                    "a different robot answered ({}/{}/{})",
+                    c.identity.name, c.identity.class, c.identity.subclass
+                ),
+            });
+        }
+        self.start(c);
+        Ok(())
+    }
+
+    /// Every state the driver takes in, from now on.
+    pub fn subscribe(&self) -> broadcast::Receiver<BaseState> {
+        self.shared.updates.subscribe()
+    }
+
+    async fn wait_turn(&self, target: f64, within: Duration) -> Result<()> {
+        let mut rx = self.subscribe();
+        let deadline = Instant::now() + within;
+        let tolerance = 1.5f64.to_radians();
+        let mut settled = 0;
+        loop {
+            let s = recv_state(&mut rx, deadline).await?;
+            let close = wrap_pi(s.pose.heading - target).abs() < tolerance;
+            settled = if close && s.rot_velocity.abs() < 0.02 {
+                settled + 1
+            } else {
+                0
+            };
+            if settled >= 2 {
+                return Ok(());
+            }
+        }
+    }
+}
+
+async fn recv_state(
+    rx: &mut broadcast::Receiver<BaseState>,
+    deadline: Instant,
+) -> Result<BaseState> {
+    loop {
+        match tokio::time::timeout_at(deadline, rx.recv()).await {
+            Err(_) => return Err(RobotError::Timeout("no state update in time".into())),
+            Ok(Ok(s)) => {
+                return match &s.link {
+                    LinkState::Up => Ok(s),
+                    LinkState::Lost(why) => Err(RobotError::LinkLost(why.clone())),
+                    LinkState::Closed(why) => Err(RobotError::Closed(why.clone())),
+                }
+            }
+            Ok(Err(broadcast::error::RecvError::Lagged(_))) => continue,
+            Ok(Err(broadcast::error::RecvError::Closed)) => {
+                return Err(RobotError::Closed("driver gone".into()))
+            }
+        }
+    }
+}
+
+impl Drop for P2osRobot {
+    fn drop(&mut self) {
+        let Some(s) = self.session.get_mut().ok().and_then(|s| s.take()) else {
+            return;
+        };
+        s.task.abort();
+        if let Some(c) = s.ctrl_c {
+            c.abort();
+        }
+        // Written synchronously: the runtime may be gone already.
+        if matches!(self.shared.link(), LinkState::Up) {
+            if let Some(mut f) = s.emergency {
+                let _ = f.write_all(&farewell());
+            }
+        }
+    }
+}
+
+impl MobileBase for P2osRobot {
+    fn set_velocity(&self, v: f64, w: f64) -> BoxFuture<'_, Result<()>> {
+        Box::pin(async move {
+            let p = self.shared.params;
+            let mm = (v * 1000.0).round();
+            let deg = w.to_degrees().round();
+            if !mm.is_finite() || mm.abs() > p.top_vel_mm_s {
+                return Err(RobotError::OutOfRange(format!("speed {v} m/s")));
+            }
+            if !deg.is_finite() || deg.abs() > p.top_rot_vel_deg_s {
+                return Err(RobotError::OutOfRange(format!("turn rate {w} rad/s")));
+            }
+            let cmds = vec![Command::Vel(mm as i32), Command::RVel(deg as i32)];
+            for c in &cmds {
+                self.request(Request::Send(c.clone()))?;
+            }
+            self.request(Request::Motion(cmds))
+        })
+    }
+
+    fn turn_by(&self, delta: f64) -> BoxFuture<'_, Result<()>> {
+        Box::pin(async move {
+            if !delta.is_finite() {
+                return Err(RobotError::OutOfRange(format!("turn of {delta} rad")));
+            }
+            // HEAD turns the short way: steps of at most 120 degrees keep the direction.
+            let steps = (delta.abs() / (2.0 * PI / 3.0)).ceil().max(1.0);
+            let step = delta / steps;
+            for _ in 0..steps as usize {
+                let target = wrap_pi(self.state().pose.heading + step);
+                let deg = target.to_degrees().round().rem_euclid(360.0) as i32;
+                self.send(Command::Head(deg))?;
+                // Allow a slow turn (30 deg/s) and its acceleration.
+                let within = Duration::from_secs_f64(step.abs().to_degrees() / 30.0 + 3.0);
+                self.wait_turn(f64::from(deg).to_radians(), within).await?;
+            }
+            Ok(())
+        })
+    }
+
+    fn stop(&self) -> BoxFuture<'_, Result<()>> {
+        Box::pin(async move { self.send(Command::Stop) })
+    }
+
+    fn state(&self) -> BaseState {
+        self.shared.inner.lock().unwrap().state.clone()
+    }
+
+    fn next_state(&self) -> BoxFuture<'_, Result<BaseState>> {
+        Box::pin(async move {
+            let mut rx = self.subscribe();
+            recv_state(&mut rx, Instant::now() + self.config.link_timeout * 2).await
+        })
+    }
+}
+
+impl Compass for P2osRobot {
+    fn compass_heading(&self) -> Option<f64> {
+        self.state().compass
+    }
+}
+
+/// Best effort, with a bound: the link may be the thing that failed.
+async fn say_goodbye(link: &mut Link) {
+    let _ = tokio::time::timeout(Duration::from_millis(300), async {
+        for c in [Command::Stop, Command::Close] {
+            write_command(link, &c).await?;
+        }
+        Ok::<(), RobotError>(())
+    })
+    .await;
+}
+
+/// The link task: everything that touches the link after the handshake.
+async fn run_link(
+    mut link: Link,
+    mut dec: StreamDecoder,
+    backlog: Vec<Packet>,
+    mut rx: mpsc::UnboundedReceiver<Request>,
+    shared: Arc<Shared>,
+    cfg: P2osConfig,
+) {
+    let mut keep: Vec<Command> = Vec::new();
+    let mut keep_alive = tokio::time::interval(cfg.keep_alive);
+    keep_alive.set_missed_tick_behavior(MissedTickBehavior::Delay);
+    let mut inc = Incoming {
+        shared,
+        config_waiters: Vec::new(),
+        last_sip: Instant::now(),
+    };
+    let mut buf = [0u8; 512];
+    for p in backlog {
+        inc.handle(p, &dec);
+    }
+    let outcome: LinkState = loop {
+        let lost_at = inc.last_sip + cfg.link_timeout;
+        tokio::select! {
+            r = link.read(&mut buf) => match r {
+                Ok(0) => break LinkState::Lost("the robot closed the connection".into()),
+                Ok(n) => {
+                    dec.push(&buf[..n]);
+                    while let Some(p) = dec.next_packet() {
+                        inc.handle(p, &dec);
+                    }
+                }
+                Err(e) => break LinkState::Lost(format!("read failed: {e}")),
+            },
+            req = rx.recv() => match req {
+                Some(Request::Send(c)) => {
+                    if let Err(e) = write_command(&mut link, &c).await {
+                        break LinkState::Lost(format!("write failed: {e}"));
+                    }
+                }
+                Some(Request::Motion(cmds)) => keep = cmds,
+                Some(Request::Config(w)) => {
+                    inc.config_waiters.push(w);
+                    if let Err(e) = write_command(&mut link, &Command::Config).await {
+                        break LinkState::Lost(format!("write failed: {e}"));
+                    }
+                }
+                Some(Request::Shutdown(why, ack)) => {
+                    say_goodbye(&mut link).await;
+                    let _ = ack.send(());
+                    break LinkState::Closed(why);
+                }
+                None => {
+                    say_goodbye(&mut link).await;
+                    break LinkState::Closed("driver dropped".into());
+                }
+            },
+            _ = keep_alive.tick() => {
+                let cmds = if keep.is_empty() { vec![Command::Pulse] } else { keep.clone() };
+                for c in &cmds {
+                    if let Err(e) = write_command(&mut link, c).await {
+                        tracing::warn!("keep-alive write failed: {e}");
+                    }
+                }
+            }
+            _ = tokio::time::sleep_until(lost_at) => {
+                let why = format!("no SIP for {:.1} s", cfg.link_timeout.as_secs_f64());
+                say_goodbye(&mut link).await;
+                break LinkState::Lost(why);
+            }
+        }
+    };
+    if let LinkState::Lost(why) = &outcome {
+        tracing::warn!("{}: {why}", link.endpoint());
+    }
+    inc.shared.set_link(outcome);
+}
+
+/// What the link task does with packets from the robot.
+struct Incoming {
+    shared: Arc<Shared>,
+    config_waiters: Vec<oneshot::Sender<RobotConfig>>,
+    last_sip: Instant,
+}
+
+impl Incoming {
+    fn handle(&mut self, p: Packet, dec: &StreamDecoder) {
+        if p.id == CONFIG_ID {
+            match RobotConfig::parse(&p) {
+                Ok(c) => {
+                    for w in self.config_waiters.drain(..) {
+                        let _ = w.send(c.clone());
+                    }
+                }
+                Err(e) => tracing::warn!("bad configuration packet: {e}"),
+            }
+        } else if let Ok(sip) = Sip::parse(&p) {
+            self.last_sip = Instant::now();
+            self.shared.take_sip(&sip, self.last_sip, dec);
+        }
+    }
+}

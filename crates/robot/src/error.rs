@@ -1,0 +1,97 @@
+//! The errors of the robot crate.
+
+use thiserror::Error;
+
+use crate::codec::CodecError;
+
+/// Everything that can go wrong talking to the robot, the pan-tilt unit or the camera.
+#[derive(Debug, Error)]
+pub enum RobotError {
+    /// An address that is neither a device path nor `tcp://host:port`.
+    #[error("bad address {0:?}: expected a device such as /dev/ttyUSB0 or tcp://host:port")]
+    BadAddress(String),
+    /// The device does not exist.
+    #[error("{port}: no such device")]
+    NoDevice {
+        /// The address.
+        port: String,
+    },
+    /// Another program holds the device.
+    #[error("{port}: busy, another program has it open")]
+    Busy {
+        /// The address.
+        port: String,
+    },
+    /// The device or server could not be opened.
+    #[error("{port}: cannot open: {message}")]
+    Open {
+        /// The address.
+        port: String,
+        /// Why.
+        message: String,
+    },
+    /// Nothing came back at any rate tried.
+    #[error("{port}: no answer to SYNC at {tried} (is the robot on and the cable in?)")]
+    NoAnswer {
+        /// The address.
+        port: String,
+        /// The rates tried, for people.
+        tried: String,
+    },
+    /// Bytes came back, but never a valid P2OS packet.
+    #[error("{port}: not a Pioneer: {bytes} bytes came back without one valid P2OS packet")]
+    NotPioneer {
+        /// The address.
+        port: String,
+        /// How many bytes were seen.
+        bytes: u64,
+    },
+    /// The handshake began and then went wrong.
+    #[error("{port}: handshake failed: {reason}")]
+    Handshake {
+        /// The address.
+        port: String,
+        /// What went wrong.
+        reason: String,
+    },
+    /// A robot whose conversion factors are not known.
+    #[error("robot {class}/{subclass} is not supported (known subclasses: {known})")]
+    UnknownRobot {
+        /// Its class.
+        class: String,
+        /// Its subclass.
+        subclass: String,
+        /// The subclasses known.
+        known: String,
+    },
+    /// The robot stopped answering.
+    #[error("link to the robot lost: {0}")]
+    LinkLost(String),
+    /// The session was closed (shutdown, Ctrl-C, drop).
+    #[error("connection closed: {0}")]
+    Closed(String),
+    /// A packet or argument that does not encode or decode.
+    #[error("protocol: {0}")]
+    Codec(#[from] CodecError),
+    /// A value outside what the hardware can do.
+    #[error("out of range: {0}")]
+    OutOfRange(String),
+    /// No answer in time.
+    #[error("timed out: {0}")]
+    Timeout(String),
+    /// The pan-tilt unit answered with an error.
+    #[error("pan-tilt unit: {0}")]
+    Ptu(String),
+    /// An axis of the pan-tilt unit ran into its limit.
+    #[error("pan-tilt unit: the {0} axis hit its limit")]
+    PtuLimit(&'static str),
+    /// The camera failed.
+    #[error("camera: {0}")]
+    Camera(String),
+    /// An I/O error on the link.
+    #[error("i/o: {0}")]
+    Io(#[from] std::io::Error),
+}
+
+/// The crate's result type.
+pub type Result<T, E = RobotError> = std::result::Result<T, E>;

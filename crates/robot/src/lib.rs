@@ -1,0 +1,41 @@
+//! The robot of Cataglyph: a Pioneer 2AT base spoken to over P2OS, a PTU-46
+//! pan-tilt unit carrying the camera, camera capture, the panorama sweep, and
+//! simulators of the base and the unit that speak the same bytes.
+//!
+//! The navigation loop sees the hardware through the traits of [`traits`]:
+//! [`MobileBase`], [`Compass`], [`PanTilt`] and [`Camera`]. The protocol code
+//! ([`codec`], [`sip`], [`commands`]) is pure and builds without OpenCV; the
+//! camera module needs the `camera` feature.
+//!
+//! Units: metres and radians inside, counter-clockwise angles; millimetres,
+//! degrees and the robot's own units only on the wire.
+#![deny(missing_docs)]
+
+pub mod acquisition;
+#[cfg(feature = "camera")]
+pub mod camera;
+pub mod codec;
+pub mod commands;
+pub mod driver;
+pub mod error;
+pub mod faults;
+pub mod handshake;
+pub mod identity;
+pub mod ptu;
+pub mod pty;
+pub mod sim_link;
+pub mod sim_pioneer;
+pub mod sim_ptu;
+pub mod sip;
+pub mod traits;
+pub mod transport;
+
+pub use driver::P2osRobot;
+pub use error::{Result, RobotError};
+pub use handshake::P2osConfig;
+pub use ptu::{Ptu46, PtuConfig};
+/// The async runtime the drivers run on, for binaries that have none of their own.
+pub use tokio;
+pub use traits::{
+    BaseState, BoxFuture, Camera, Compass, Frame, LinkState, MobileBase, PanTilt, PanTiltLimits,
+};

@@ -1,0 +1,546 @@
+//! A simulated Pioneer 2AT that speaks P2OS: connection state, the handshake,
+//! SIPs, unicycle motion with acceleration limits, a compass, the watchdog,
+//! ENABLE/STOP/ESTOP and the simulator-only commands.
+//!
+//! Pure: time is a `Duration` since the simulation started, given by the caller,
+//! so tests step it; [`crate::sim_link`] runs it on a pseudo-terminal or TCP.
+
+use std::f64::consts::TAU;
+use std::time::Duration;
+
+use cataglyph_core::angle::{wrap_pi, wrap_two_pi};
+use cataglyph_core::Pose2;
+
+use crate::codec::{Packet, StreamDecoder};
+use crate::commands::{Command, SYNC0, SYNC1, SYNC2};
+use crate::identity::{RobotConfig, RobotIdentity};
+use crate::sim_link::{Device, Outgoing};
+use crate::sip::{
+    baud_of_code, heading_units, position_units, RobotParams, Sip, FLAG_ESTOP, FLAG_MOTORS,
+    FLAG_SONAR_MASK,
+};
+
+/// Deceleration of an emergency stop, the watchdog and motors off, m/s^2.
+const EMERGENCY_DECEL: f64 = 4.0;
+/// The same for turning, rad/s^2.
+const EMERGENCY_ROT_DECEL: f64 = 8.0;
+/// Longest integration step.
+const STEP: Duration = Duration::from_millis(10);
+/// Range every sonar reads: the simulated world is open floor.
+const FREE_RANGE_MM: f64 = 5000.0;
+/// Sonar readings per SIP, cycling through the 16 sonars.
+const SONAR_PER_SIP: u8 = 4;
+
+/// How the simulated robot is set up.
+#[derive(Debug, Clone)]
+pub struct PioneerSimConfig {
+    /// Name in the SYNC2 answer.
+    pub name: String,
+    /// Subclass in the SYNC2 answer (fixes the conversion factors).
+    pub subclass: String,
+    /// The serial rate the robot listens at.
+    pub baud: u32,
+    /// Stop after this long without a command.
+    pub watchdog: Duration,
+    /// SIP period.
+    pub sip_period: Duration,
+    /// Battery voltage reported.
+    pub battery_volts: f64,
+    /// Where the robot starts in the world.
+    pub start: Pose2,
+}
+
+impl Default for PioneerSimConfig {
+    fn default() -> Self {
+        PioneerSimConfig {
+            name: "Sim".into(),
+            subclass: "p2at".into(),
+            baud: 9600,
+            watchdog: Duration::from_secs(2),
+            sip_period: Duration::from_millis(100),
+            battery_volts: 13.0,
+            start: Pose2::new(0.0, 0.0, 0.0),
+        }
+    }
+}
+
+/// Where the robot's side of the connection stands.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Connection {
+    /// Waiting for SYNC0.
+    Idle,
+    /// SYNC0 answered.
+    Synced0,
+    /// SYNC1 answered.
+    Synced1,
+    /// SYNC2 answered, waiting for OPEN.
+    Ready,
+    /// Open: streaming SIPs, taking commands.
+    Open,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Rotation {
+    Velocity(f64),
+    /// Turn to this odometry heading.
+    Heading(f64),
+}
+
+/// The simulated robot.
+#[derive(Debug, Clone)]
+pub struct PioneerSim {
+    cfg: PioneerSimConfig,
+    params: RobotParams,
+    conn: Connection,
+    baud: u32,
+    now: Duration,
+    next_sip: Duration,
+    truth: Pose2,
+    odo_origin: Pose2,
+    v: f64,
+    w: f64,
+    target_v: f64,
+    rotation: Rotation,
+    max_v: f64,
+    accel: f64,
+    decel: f64,
+    max_w: f64,
+    rot_accel: f64,
+    motors: bool,
+    estop: bool,
+    sonar: bool,
+    sonar_cursor: u8,
+    last_command: Duration,
+    watchdog_tripped: bool,
+    watchdog_trips: u64,
+    rest_since: Option<Duration>,
+    commands: u64,
+    refused: u64,
+    decoder: StreamDecoder,
+    exit: bool,
+}
+
+/// Moves `x` towards `target` by at most `step`.
+fn approach(x: f64, target: f64, step: f64) -> f64 {
+    if (target - x).abs() <= step {
+        target
+    } else {
+        x + step * (target - x).signum()
+    }
+}
+
+impl PioneerSim {
+    /// A robot at its start pose, idle; `None` for a subclass without known factors.
+    pub fn new(cfg: PioneerSimConfig) -> Option<PioneerSim> {
+        let params = RobotParams::for_subclass(&cfg.subclass)?;
+        Some(PioneerSim {
+            params,
+            conn: Connection::Idle,
+            baud: cfg.baud,
+            now: Duration::ZERO,
+            next_sip: Duration::ZERO,
+            truth: cfg.start,
+            odo_origin: cfg.start,
+            v: 0.0,
+            w: 0.0,
+            target_v: 0.0,
+            rotation: Rotation::Velocity(0.0),
+            max_v: params.top_vel_mm_s / 1000.0,
+            accel: 0.3,
+            decel: 0.3,
+            max_w: 100f64.to_radians(),
+            rot_accel: 100f64.to_radians(),
+            motors: false,
+            estop: false,
+            sonar: false,
+            sonar_cursor: 0,
+            last_command: Duration::ZERO,
+            watchdog_tripped: false,
+            watchdog_trips: 0,
+            rest_since: Some(Duration::ZERO),
+            commands: 0,
+            refused: 0,
+            decoder: StreamDecoder::new(),
+            exit: false,
+            cfg,
+        })
+    }
+
+    /// Where the robot really is in the world.
+    pub fn truth(&self) -> Pose2 {
+        self.truth
+    }
+    /// What its odometry says (the frame of the last SETO).
+    pub fn odometry(&self) -> Pose2 {
+        self.odo_origin.inverse().compose(&self.truth)
+    }
+    /// Forward speed m/s and turn rate rad/s.
+    pub fn velocity(&self) -> (f64, f64) {
+        (self.v, self.w)
+    }
+    /// The connection state.
+    pub fn connection(&self) -> Connection {
+        self.conn
+    }
+    /// The rate the robot listens at (HOSTBAUD changes it).
+    pub fn listening_baud(&self) -> u32 {
+        self.baud
+    }
+    /// Motors enabled.
+    pub fn motors(&self) -> bool {
+        self.motors
+    }
+    /// When the last packet from the client arrived.
+    pub fn last_command_at(&self) -> Duration {
+        self.last_command
+    }
+    /// Since when the robot has been at rest, if it is.
+    pub fn rest_since(&self) -> Option<Duration> {
+        self.rest_since
+    }
+    /// How often the watchdog stopped the robot.
+    pub fn watchdog_trips(&self) -> u64 {
+        self.watchdog_trips
+    }
+    /// Valid packets taken, and packets refused (bad argument, unknown command).
+    pub fn commands(&self) -> (u64, u64) {
+        (self.commands, self.refused)
+    }
+    /// What the robot's own stream decoder dropped.
+    pub fn decoder_stats(&self) -> crate::codec::DecoderStats {
+        self.decoder.stats()
+    }
+
+    /// Runs the physics up to `now`.
+    pub fn advance(&mut self, now: Duration) {
+        while self.now < now {
+            let mut dt = (now - self.now).min(STEP);
+            let deadline = self.last_command + self.cfg.watchdog;
+            let moving_or_told = self.v != 0.0
+                || self.w != 0.0
+                || self.target_v != 0.0
+                || self.rotation != Rotation::Velocity(0.0);
+            if !self.watchdog_tripped && moving_or_told {
+                if self.now >= deadline {
+                    self.watchdog_tripped = true;
+                    self.watchdog_trips += 1;
+                    self.target_v = 0.0;
+                    self.rotation = Rotation::Velocity(0.0);
+                } else {
+                    // End the step on the deadline, so the watchdog acts on time.
+                    dt = dt.min(deadline - self.now);
+                }
+            }
+            self.step(dt.as_secs_f64());
+            self.now += dt;
+            if self.v == 0.0 && self.w == 0.0 {
+                self.rest_since.get_or_insert(self.now);
+            } else {
+                self.rest_since = None;
+            }
+        }
+    }
+
+    fn step(&mut self, dt: f64) {
+        let emergency = self.estop || self.watchdog_tripped || !self.motors;
+        let target_v = if emergency { 0.0 } else { self.target_v };
+        let rate = if emergency {
+            EMERGENCY_DECEL
+        } else if target_v.abs() > self.v.abs() && target_v * self.v >= 0.0 {
+            self.accel
+        } else {
+            self.decel
+        };
+        self.v = approach(self.v, target_v, rate * dt);
+        let target_w = if emergency {
+            0.0
+        } else {
+            match self.rotation {
+                Rotation::Velocity(w) => w,
+                Rotation::Heading(h) => {
+                    let err = wrap_pi(h - self.odometry().heading);
+                    // The fastest turn that can still stop on the target.
+                    let w = (2.0 * self.rot_accel * err.abs()).sqrt().min(self.max_w);
+                    if err.abs() < 0.002 {
+                        0.0
+                    } else {
+                        w.copysign(err)
+                    }
+                }
+            }
+        };
+        let rot_rate = if emergency {
+            EMERGENCY_ROT_DECEL
+        } else {
+            self.rot_accel
+        };
+        self.w = approach(self.w, target_w, rot_rate * dt);
+        let mid = self.truth.heading + self.w * dt / 2.0;
+        self.truth = Pose2::new(
+            self.truth.x + self.v * mid.cos() * dt,
+            self.truth.y + self.v * mid.sin() * dt,
+            self.truth.heading + self.w * dt,
+        );
+    }
+
+    fn identity(&self) -> RobotIdentity {
+        RobotIdentity {
+            name: self.cfg.name.clone(),
+            class: "Pioneer".into(),
+            subclass: self.cfg.subclass.clone(),
+        }
+    }
+
+    fn config_packet(&self) -> RobotConfig {
+        let baud_code = crate::sip::BAUD_CODES
+            .iter()
+            .find(|(_, b)| *b == self.baud)
+            .map_or(0, |(c, _)| *c);
+        RobotConfig {
+            robot_type: "Pioneer".into(),
+            subtype: self.cfg.subclass.clone(),
+            serial: "SIM0001".into(),
+            four_motors: true,
+            rot_vel_top: self.params.top_rot_vel_deg_s as u16,
+            trans_vel_top: self.params.top_vel_mm_s as u16,
+            rot_accel_top: 300,
+            trans_accel_top: 2000,
+            pwm_max: 1000,
+            name: self.cfg.name.clone(),
+            sip_cycle_ms: self.cfg.sip_period.as_millis().min(255) as u8,
+            host_baud: baud_code,
+            aux_baud: 0,
+            gripper: 0,
+            front_sonar: 1,
+            rear_sonar: 1,
+            low_battery: 110,
+            rev_count: 16570,
+            watchdog_ms: self.cfg.watchdog.as_millis().min(65535) as u16,
+        }
+    }
+
+    fn start_motion(&mut self) {
+        self.estop = false;
+        self.watchdog_tripped = false;
+    }
+
+    /// Takes one packet from the client at `now`; returns the answers.
+    pub fn take_packet(&mut self, p: &Packet, now: Duration) -> Vec<Packet> {
+        self.advance(now);
+        self.last_command = now;
+        use Connection::*;
+        let echo = |id| vec![Packet::new(id, Vec::new())];
+        match (self.conn, p.id) {
+            (Open, _) => self.command(p),
+            (_, SYNC0) => {
+                self.conn = Synced0;
+                echo(SYNC0)
+            }
+            (Synced0 | Synced1, SYNC1) => {
+                self.conn = Synced1;
+                echo(SYNC1)
+            }
+            (Synced1 | Ready, SYNC2) => {
+                self.conn = Ready;
+                vec![self.identity().to_packet()]
+            }
+            (Ready, SYNC1) => {
+                self.conn = Open;
+                self.next_sip = now;
+                Vec::new()
+            }
+            (Ready, _) => Vec::new(),
+            _ => {
+                self.conn = Idle;
+                Vec::new()
+            }
+        }
+    }
+
+    fn command(&mut self, p: &Packet) -> Vec<Packet> {
+        let c = match Command::from_packet(p) {
+            Ok(c) => c,
+            Err(e) => {
+                tracing::debug!("simulated robot refuses packet {:#04X}: {e}", p.id);
+                self.refused += 1;
+                return Vec::new();
+            }
+        };
+        self.commands += 1;
+        let mm = |v: i32| f64::from(v) / 1000.0;
+        let odo_heading = self.odometry().heading;
+        match c {
+            Command::Pulse | Command::Open => {}
+            Command::Close => {
+                self.conn = Connection::Idle;
+                self.motors = false;
+                self.target_v = 0.0;
+                self.rotation = Rotation::Velocity(0.0);
+            }
+            Command::Enable(on) => {
+                self.motors = on;
+                if !on {
+                    self.target_v = 0.0;
+                    self.rotation = Rotation::Velocity(0.0);
+                }
+            }
+            Command::SetA(a) if a > 0 => self.accel = mm(a),
+            Command::SetA(a) if a < 0 => self.decel = mm(-a),
+            Command::SetV(v) => self.max_v = mm(v).clamp(0.0, self.params.top_vel_mm_s / 1000.0),
+            Command::SetO => self.odo_origin = self.truth,
+            Command::SetRv(v) => {
+                self.max_w = f64::from(v)
+                    .to_radians()
+                    .clamp(0.0, self.params.top_rot_vel_deg_s.to_radians())
+            }
+            Command::SetRa(a) if a > 0 => self.rot_accel = f64::from(a).to_radians(),
+            Command::Sonar(on) => self.sonar = on,
+            Command::Config => return vec![self.config_packet().to_packet()],
+            Command::HostBaud(code) => {
+                if let Some(b) = baud_of_code(code) {
+                    self.baud = b;
+                }
+            }
+            Command::Stop => {
+                self.target_v = 0.0;
+                self.rotation = Rotation::Velocity(0.0);
+            }
+            Command::EStop => {
+                self.estop = true;
+                self.target_v = 0.0;
+                self.rotation = Rotation::Velocity(0.0);
+            }
+            Command::SimSetPose { x, y, th } => {
+                // Moving the robot does not move its odometry.
+                let odo = self.odometry();
+                self.truth = Pose2::new(mm(x), mm(y), f64::from(th).to_radians());
+                self.odo_origin = self.truth.compose(&odo.inverse());
+            }
+            Command::SimReset => {
+                self.truth = self.cfg.start;
+                self.odo_origin = self.truth;
+                self.v = 0.0;
+                self.w = 0.0;
+                self.target_v = 0.0;
+                self.rotation = Rotation::Velocity(0.0);
+            }
+            Command::SimExit => self.exit = true,
+            motion if self.motors => {
+                self.start_motion();
+                match motion {
+                    Command::Vel(v) => self.target_v = mm(v).clamp(-self.max_v, self.max_v),
+                    Command::RVel(d) | Command::Rotate(d) => {
+                        let w = f64::from(d).to_radians();
+                        self.rotation = Rotation::Velocity(w.clamp(-self.max_w, self.max_w));
+                    }
+                    Command::Head(d) => {
+                        self.rotation = Rotation::Heading(wrap_pi(f64::from(d).to_radians()))
+                    }
+                    Command::DHead(d) => {
+                        self.rotation =
+                            Rotation::Heading(wrap_pi(odo_heading + f64::from(d).to_radians()))
+                    }
+                    Command::Vel2 { left, right } => {
+                        let div = self.params.vel2_divisor;
+                        let (v, w) = self
+                            .params
+                            .body_of(f64::from(left) * div, f64::from(right) * div);
+                        self.target_v = (v / 1000.0).clamp(-self.max_v, self.max_v);
+                        self.rotation = Rotation::Velocity(w.clamp(-self.max_w, self.max_w));
+                    }
+                    _ => self.refused += 1,
+                }
+            }
+            // Motion with the motors off, MOVE, the auxiliary port: not simulated.
+            _ => self.refused += 1,
+        }
+        Vec::new()
+    }
+
+    /// The SIP of the robot's present state.
+    pub fn sip(&mut self) -> Sip {
+        let p = &self.params;
+        let odo = self.odometry();
+        let (l, r) = p.wheels_of(self.v * 1000.0, self.w);
+        let th = heading_units(odo.heading, p);
+        let control = match self.rotation {
+            Rotation::Heading(h) => heading_units(h, p),
+            Rotation::Velocity(_) => th,
+        };
+        let mut flags = 0;
+        if self.motors {
+            flags |= FLAG_MOTORS;
+        }
+        if self.sonar {
+            flags |= FLAG_SONAR_MASK;
+        }
+        if self.estop {
+            flags |= FLAG_ESTOP;
+        }
+        // A compass reads clockwise from north (the world's x axis here).
+        let compass = (wrap_two_pi(-self.truth.heading) / TAU * 180.0).round() as u16 % 180;
+        let sonar = if self.sonar {
+            (0..SONAR_PER_SIP)
+                .map(|k| {
+                    let n = (self.sonar_cursor + k) % 16;
+                    (n, (FREE_RANGE_MM / p.range_conv_mm).min(65535.0) as u16)
+                })
+                .collect()
+        } else {
+            Vec::new()
+        };
+        self.sonar_cursor = (self.sonar_cursor + SONAR_PER_SIP) % 16;
+        Sip {
+            moving: self.v != 0.0 || self.w != 0.0,
+            x: position_units(odo.x * 1000.0, p),
+            y: position_units(odo.y * 1000.0, p),
+            th,
+            left_vel: l.round().clamp(-32768.0, 32767.0) as i16,
+            right_vel: r.round().clamp(-32768.0, 32767.0) as i16,
+            battery: (self.cfg.battery_volts * 10.0).round().clamp(0.0, 255.0) as u8,
+            stall_bumpers: [0, 0],
+            control,
+            flags,
+            compass: compass as u8,
+            sonar,
+            tail: Vec::new(),
+        }
+    }
+}
+
+impl Device for PioneerSim {
+    fn receive(&mut self, bytes: &[u8], now: Duration) -> Vec<Outgoing> {
+        self.decoder.push(bytes);
+        let mut out = Vec::new();
+        while let Some(p) = self.decoder.next_packet() {
+            for r in self.take_packet(&p, now) {
+                out.extend(r.encode().ok().map(Outgoing::reply));
+            }
+        }
+        out
+    }
+
+    fn poll(&mut self, now: Duration) -> (Vec<Outgoing>, Option<Duration>) {
+        self.advance(now);
+        let mut out = Vec::new();
+        if self.conn != Connection::Open {
+            return (out, Some(now + self.cfg.sip_period));
+        }
+        if now >= self.next_sip {
+            out.extend(self.sip().to_packet().encode().ok().map(Outgoing::sip));
+            // Keep the 100 ms rhythm even when a tick comes late.
+            while self.next_sip <= now {
+                self.next_sip += self.cfg.sip_period;
+            }
+        }
+        (out, Some(self.next_sip))
+    }
+
+    fn baud(&self) -> Option<u32> {
+        Some(self.baud)
+    }
+
+    fn take_exit(&mut self) -> bool {
+        std::mem::take(&mut self.exit)
+    }
+}
