@@ -1,5 +1,8 @@
 //! `cataglyph`: the command line of the Cataglyph navigation stack.
 
+mod eval;
+mod features;
+mod map;
 mod ptu;
 mod render;
 mod robot;
@@ -23,9 +26,17 @@ enum Command {
     /// Simulations: the paper's point world (Section 4.1).
     #[command(subcommand)]
     Sim(sim::SimCommand),
+    /// Place-signature maps: what one holds, and its export as JSON.
+    #[command(subcommand)]
+    Map(map::MapCommand),
     /// Images of the textured worlds: panoramas, grids of them, pan-tilt views.
     #[command(subcommand)]
     Render(render::RenderCommand),
+    /// The invariant features (MSER, DoG) of one image, as bearings.
+    Features(features::FeaturesArgs),
+    /// Evaluations on data sets, as in the paper.
+    #[command(subcommand)]
+    Eval(eval::EvalCommand),
     /// The robot: the Pioneer over P2OS, and simulators of it and its pan-tilt unit.
     #[command(subcommand)]
     Robot(robot::RobotCommand),
@@ -49,15 +60,32 @@ fn main() -> ExitCode {
                     ExitCode::SUCCESS
                 };
             }
-            // One line: the error itself, without clap's usage block.
+            // One line: the error and what it names (a missing argument is on the
+            // next line), without clap's usage block and hint.
             let text = e.render().to_string();
-            eprintln!("{}", text.lines().next().unwrap_or("error: bad arguments"));
+            let line: Vec<&str> = text
+                .lines()
+                .map(str::trim)
+                .take_while(|l| !l.starts_with("Usage:") && !l.starts_with("For more information"))
+                .filter(|l| !l.is_empty())
+                .collect();
+            eprintln!(
+                "{}",
+                if line.is_empty() {
+                    "error: bad arguments".into()
+                } else {
+                    line.join(" ")
+                }
+            );
             return ExitCode::from(2);
         }
     };
     let result = match cli.command {
         Command::Sim(cmd) => sim::run(cmd),
+        Command::Map(cmd) => map::run(cmd),
         Command::Render(cmd) => render::run(cmd),
+        Command::Features(args) => features::run(args),
+        Command::Eval(cmd) => eval::run(cmd),
         Command::Robot(cmd) => robot::run(cmd),
         Command::Ptu(cmd) => ptu::run(cmd),
     };

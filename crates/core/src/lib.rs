@@ -17,7 +17,9 @@ pub mod dataset;
 mod feature;
 pub mod geometry;
 mod pose;
+mod signature;
 
 pub use bearing::Bearing;
 pub use feature::{Descriptor, Feature};
 pub use pose::Pose2;
+pub use signature::Signature;

@@ -52,6 +52,11 @@ impl AverageLandmarkVector {
         (n > 0).then(|| Self(sum / n as f64))
     }
 
+    /// Eq. 5 from this (current, compass-aligned) ALV to the `home` one.
+    pub fn home_vector_to(&self, home: &AverageLandmarkVector) -> HomeVector {
+        HomeVector(self.0 - home.0)
+    }
+
     /// The same vector expressed in a frame turned `angle` radians clockwise,
     /// i.e. the vector rotated counter-clockwise by `angle`.
     pub fn rotated(&self, angle: f64) -> Self {
@@ -91,7 +96,7 @@ impl HomeVector {
 pub fn home_vector(current: &Snapshot, home: &Snapshot) -> Result<HomeVector, HomingError> {
     let c = current.compass_alv().ok_or(HomingError::EmptyCurrent)?;
     let h = home.compass_alv().ok_or(HomingError::EmptyHome)?;
-    Ok(HomeVector(c.0 - h.0))
+    Ok(c.home_vector_to(&h))
 }
 
 #[cfg(test)]

@@ -1,0 +1,77 @@
+//! MSER and DoG+SIFT on a real 2048 x 512 panorama (`panoramas/grossmugl`),
+//! OpenCV called directly beside the wrapper on the same image, so that the
+//! wrapper's cost (circular padding at the seam, conversion to features) shows as
+//! a ratio.
+use cataglyph_core::geometry::{Columns, ImageGeometry};
+use cataglyph_features::{DetectorKind, Extractor, GrayImage};
+use criterion::{black_box, criterion_group, criterion_main, Criterion};
+use opencv::core::{KeyPoint, Mat, Point, Rect, Vector};
+use opencv::features2d::{MSER, SIFT};
+use opencv::prelude::*;
+
+fn bench(c: &mut Criterion) {
+    let Some(data) = cataglyph_core::data::data_dir() else {
+        eprintln!("no data folder: set CATAGLYPH_DATA");
+        return;
+    };
+    let path = data.join("panoramas/grossmugl/grossmugl.png");
+    let mat = opencv::imgcodecs::imread(&path, opencv::imgcodecs::IMREAD_GRAYSCALE).unwrap();
+    let img = GrayImage::load(&path).unwrap();
+    let geometry = ImageGeometry::Equirectangular {
+        width: 2048,
+        rows: 512,
+        top_elevation_deg: 11.25,
+        bottom_elevation_deg: -90.0,
+        columns: Columns::Clockwise,
+    };
+    let mut g = c.benchmark_group("grossmugl_2048x512");
+    g.sample_size(10);
+    g.bench_function("mser_opencv", |b| {
+        let mut mser = MSER::create_def().unwrap();
+        b.iter(|| {
+            let (mut regions, mut boxes) = (Vector::<Vector<Point>>::new(), Vector::<Rect>::new());
+            mser.detect_regions(black_box(&mat), &mut regions, &mut boxes)
+                .unwrap();
+            regions.len()
+        })
+    });
+    let mser = Extractor {
+        descriptors: false,
+        ..Extractor::new(DetectorKind::Mser)
+    };
+    g.bench_function("mser_cataglyph", |b| {
+        b.iter(|| mser.features(black_box(&img), &geometry).unwrap().len())
+    });
+    g.bench_function("dog_sift_opencv", |b| {
+        let mut sift = SIFT::create_def().unwrap();
+        b.iter(|| {
+            let (mut kps, mut desc) = (Vector::<KeyPoint>::new(), Mat::default());
+            sift.detect_and_compute(
+                black_box(&mat),
+                &opencv::core::no_array(),
+                &mut kps,
+                &mut desc,
+                false,
+            )
+            .unwrap();
+            kps.len()
+        })
+    });
+    let dog = Extractor::new(DetectorKind::Dog);
+    g.bench_function("dog_sift_cataglyph", |b| {
+        b.iter(|| dog.features(black_box(&img), &geometry).unwrap().len())
+    });
+    let mser_sift = Extractor::new(DetectorKind::Mser);
+    g.bench_function("mser_sift_cataglyph", |b| {
+        b.iter(|| {
+            mser_sift
+                .features(black_box(&img), &geometry)
+                .unwrap()
+                .len()
+        })
+    });
+    g.finish();
+}
+
+criterion_group!(benches, bench);
+criterion_main!(benches);

@@ -1,0 +1,339 @@
+//! The two detectors of the paper, on OpenCV, with OpenCV's defaults.
+
+use std::fmt;
+use std::str::FromStr;
+
+use cataglyph_core::Descriptor;
+use opencv::core::{KeyPoint, Mat, Point, Rect, Vector};
+use opencv::features2d::{MSER, SIFT};
+use opencv::prelude::*;
+use serde::{Deserialize, Serialize};
+
+use crate::FeatureError;
+
+/// Which detector.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum DetectorKind {
+    /// Maximally Stable Extremal Regions (Matas et al. 2002).
+    Mser,
+    /// Extrema of differences of Gaussians: the SIFT detector (Lowe 2004).
+    Dog,
+}
+
+impl DetectorKind {
+    /// Its name in files and on the command line.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Mser => "mser",
+            Self::Dog => "dog",
+        }
+    }
+}
+
+impl fmt::Display for DetectorKind {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+impl FromStr for DetectorKind {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        match s {
+            "mser" => Ok(Self::Mser),
+            "dog" => Ok(Self::Dog),
+            other => Err(format!("unknown detector '{other}': expected mser or dog")),
+        }
+    }
+}
+
+/// MSER parameters; the defaults are OpenCV's.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
+pub struct MserParams {
+    /// Intensity step between the thresholds compared for stability.
+    pub delta: i32,
+    /// Smallest region, pixels.
+    pub min_area: i32,
+    /// Largest region, pixels.
+    pub max_area: i32,
+    /// Largest relative area change over `delta` for a region to be stable.
+    pub max_variation: f64,
+    /// Regions closer than this in relative area to a parent are dropped.
+    pub min_diversity: f64,
+    /// Colour images only (OpenCV's evolution steps).
+    pub max_evolution: i32,
+    /// Colour images only.
+    pub area_threshold: f64,
+    /// Colour images only.
+    pub min_margin: f64,
+    /// Colour images only.
+    pub edge_blur_size: i32,
+}
+
+impl Default for MserParams {
+    fn default() -> Self {
+        Self {
+            delta: 5,
+            min_area: 60,
+            max_area: 14400,
+            max_variation: 0.25,
+            min_diversity: 0.2,
+            max_evolution: 200,
+            area_threshold: 1.01,
+            min_margin: 0.003,
+            edge_blur_size: 5,
+        }
+    }
+}
+
+/// DoG (SIFT detector) parameters; the defaults are OpenCV's.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
+pub struct DogParams {
+    /// Keep the best this many (0: all).
+    pub n_features: i32,
+    /// Scales per octave.
+    pub n_octave_layers: i32,
+    /// Extrema weaker than this (scaled by the layers) are rejected.
+    pub contrast_threshold: f64,
+    /// Edge-like extrema with a larger curvature ratio are rejected.
+    pub edge_threshold: f64,
+    /// Blur of the first octave.
+    pub sigma: f64,
+}
+
+impl Default for DogParams {
+    fn default() -> Self {
+        Self {
+            n_features: 0,
+            n_octave_layers: 3,
+            contrast_threshold: 0.04,
+            edge_threshold: 10.0,
+            sigma: 1.6,
+        }
+    }
+}
+
+/// A detected region in pixel coordinates: its centroid, size and shape.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Region {
+    /// Centroid, x (column), pixels.
+    pub x: f64,
+    /// Centroid, y (row), pixels.
+    pub y: f64,
+    /// Area, pixels (for DoG, the disc of the keypoint's size).
+    pub area: f64,
+    /// Second moments of the region (xx, xy, yy): the ellipse
+    /// `(p - c)^T M^-1 (p - c) = 4` has the region's area and shape.
+    pub moments: [f64; 3],
+    /// Diameter of the patch the descriptor describes, pixels.
+    pub size: f64,
+    /// Dominant orientation in degrees (DoG); `None` for MSER, described upright.
+    pub angle: Option<f64>,
+    /// Detector response (DoG contrast; 0 for MSER).
+    pub response: f64,
+}
+
+impl Region {
+    /// Diameter of the disc of the same area, pixels.
+    pub fn equivalent_diameter(&self) -> f64 {
+        2.0 * (self.area / std::f64::consts::PI).sqrt()
+    }
+
+    /// The region moved by `dx` columns.
+    pub(crate) fn shifted(mut self, dx: f64) -> Self {
+        self.x += dx;
+        self
+    }
+
+    fn from_points(points: &Vector<Point>) -> Option<Self> {
+        let n = points.len() as f64;
+        if n < 1.0 {
+            return None;
+        }
+        let (mut sx, mut sy) = (0.0, 0.0);
+        for p in points.iter() {
+            sx += f64::from(p.x);
+            sy += f64::from(p.y);
+        }
+        let (cx, cy) = (sx / n, sy / n);
+        let (mut xx, mut xy, mut yy) = (0.0, 0.0, 0.0);
+        for p in points.iter() {
+            let (dx, dy) = (f64::from(p.x) - cx, f64::from(p.y) - cy);
+            xx += dx * dx;
+            xy += dx * dy;
+            yy += dy * dy;
+        }
+        // A pixel is a unit square: add its own variance so one-pixel-wide regions
+        // keep a non-degenerate ellipse.
+        let m = [xx / n + 1.0 / 12.0, xy / n, yy / n + 1.0 / 12.0];
+        let size = 2.0 * (n / std::f64::consts::PI).sqrt();
+        Some(Self {
+            x: cx,
+            y: cy,
+            area: n,
+            moments: m,
+            size,
+            angle: None,
+            response: 0.0,
+        })
+    }
+
+    fn from_keypoint(k: &KeyPoint) -> Self {
+        let size = f64::from(k.size());
+        let r = size / 2.0;
+        let pt = k.pt();
+        Self {
+            x: f64::from(pt.x),
+            y: f64::from(pt.y),
+            area: std::f64::consts::PI * r * r,
+            // a disc of radius r: second moment r^2 / 4 on each axis
+            moments: [r * r / 4.0, 0.0, r * r / 4.0],
+            size,
+            angle: (k.angle() >= 0.0).then(|| f64::from(k.angle())),
+            response: f64::from(k.response()),
+        }
+    }
+
+    fn keypoint(&self, index: usize) -> Result<KeyPoint, FeatureError> {
+        Ok(KeyPoint::new_coords(
+            self.x as f32,
+            self.y as f32,
+            self.size as f32,
+            self.angle.map_or(0.0, |a| a as f32),
+            self.response as f32,
+            0,
+            index as i32,
+        )?)
+    }
+}
+
+/// A detector and its parameters.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Detector {
+    /// Which detector.
+    pub kind: DetectorKind,
+    /// MSER parameters (used when `kind` is MSER).
+    #[serde(default)]
+    pub mser: MserParams,
+    /// DoG parameters (used when `kind` is DoG; SIFT descriptors of either use
+    /// its defaults).
+    #[serde(default)]
+    pub dog: DogParams,
+}
+
+impl Detector {
+    /// A detector with OpenCV's default parameters.
+    pub fn new(kind: DetectorKind) -> Self {
+        Self {
+            kind,
+            mser: MserParams::default(),
+            dog: DogParams::default(),
+        }
+    }
+
+    fn mser(&self) -> Result<opencv::core::Ptr<MSER>, FeatureError> {
+        let p = self.mser;
+        Ok(MSER::create(
+            p.delta,
+            p.min_area,
+            p.max_area,
+            p.max_variation,
+            p.min_diversity,
+            p.max_evolution,
+            p.area_threshold,
+            p.min_margin,
+            p.edge_blur_size,
+        )?)
+    }
+
+    fn sift(&self) -> Result<opencv::core::Ptr<SIFT>, FeatureError> {
+        let p = self.dog;
+        Ok(SIFT::create(
+            p.n_features,
+            p.n_octave_layers,
+            p.contrast_threshold,
+            p.edge_threshold,
+            p.sigma,
+        )?)
+    }
+
+    /// The regions of an 8-bit grey matrix, without descriptors.
+    pub(crate) fn regions(&self, mat: &Mat) -> Result<Vec<Region>, FeatureError> {
+        match self.kind {
+            DetectorKind::Mser => {
+                let (mut points, mut boxes) =
+                    (Vector::<Vector<Point>>::new(), Vector::<Rect>::new());
+                self.mser()?.detect_regions(mat, &mut points, &mut boxes)?;
+                Ok(points
+                    .iter()
+                    .filter_map(|p| Region::from_points(&p))
+                    .collect())
+            }
+            DetectorKind::Dog => {
+                let mut kps = Vector::<KeyPoint>::new();
+                self.sift()?
+                    .detect(mat, &mut kps, &opencv::core::no_array())?;
+                Ok(kps.iter().map(|k| Region::from_keypoint(&k)).collect())
+            }
+        }
+    }
+
+    /// The regions of an 8-bit grey matrix with their SIFT descriptors: DoG
+    /// detects and describes in one pass (OpenCV's own), MSER regions are
+    /// described upright at their equivalent diameter. Regions whose descriptor
+    /// OpenCV cannot compute come back with `None`.
+    pub(crate) fn described(
+        &self,
+        mat: &Mat,
+    ) -> Result<Vec<(Region, Option<Descriptor>)>, FeatureError> {
+        let mut sift = self.sift()?;
+        let mut kps = Vector::<KeyPoint>::new();
+        let mut desc = Mat::default();
+        let regions = match self.kind {
+            DetectorKind::Dog => {
+                sift.detect_and_compute(
+                    mat,
+                    &opencv::core::no_array(),
+                    &mut kps,
+                    &mut desc,
+                    false,
+                )?;
+                // Detected and described together: row i of the descriptors is keypoint i.
+                let regions: Vec<Region> = kps.iter().map(|k| Region::from_keypoint(&k)).collect();
+                let mut out = Vec::with_capacity(regions.len());
+                for (row, r) in regions.into_iter().enumerate() {
+                    out.push((
+                        r,
+                        Some(Descriptor(desc.at_row::<f32>(row as i32)?.to_vec())),
+                    ));
+                }
+                return Ok(out);
+            }
+            DetectorKind::Mser => {
+                let regions = self.regions(mat)?;
+                for (i, r) in regions.iter().enumerate() {
+                    kps.push(r.keypoint(i)?);
+                }
+                sift.compute(mat, &mut kps, &mut desc)?;
+                regions
+            }
+        };
+        // OpenCV may drop keypoints it cannot describe; class ids say which remain.
+        let mut out: Vec<(Region, Option<Descriptor>)> =
+            regions.into_iter().map(|r| (r, None)).collect();
+        for (row, k) in kps.iter().enumerate() {
+            let Some(slot) = usize::try_from(k.class_id())
+                .ok()
+                .and_then(|i| out.get_mut(i))
+            else {
+                continue;
+            };
+            let values = desc.at_row::<f32>(row as i32)?;
+            slot.1 = Some(Descriptor(values.to_vec()));
+        }
+        Ok(out)
+    }
+}

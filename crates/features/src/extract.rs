@@ -1,0 +1,147 @@
+//! From an image and its geometry to features: detection around the 360 degree
+//! seam, descriptors, and each region reduced to a bearing.
+
+use cataglyph_core::geometry::ImageGeometry;
+use cataglyph_core::{Bearing, Feature};
+use serde::{Deserialize, Serialize};
+
+use crate::{Detector, DetectorKind, FeatureError, GrayImage, Region};
+
+/// Finds the features of panoramas: a detector, how far to pad around the seam,
+/// and whether to describe the regions.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Extractor {
+    /// The detector and its parameters.
+    pub detector: Detector,
+    /// Columns of the other end added on each side of a full-turn panorama, so
+    /// that a region cut by the seam is found whole; 0 turns the seam handling off.
+    pub seam_padding: u32,
+    /// Compute SIFT descriptors (localisation needs them; homing does not).
+    pub descriptors: bool,
+}
+
+impl Extractor {
+    /// The default padding: the half-width of OpenCV's largest MSER (14400
+    /// pixels), with a margin.
+    pub const DEFAULT_SEAM_PADDING: u32 = 64;
+
+    /// An extractor with OpenCV's defaults, the seam handled, descriptors on.
+    pub fn new(kind: DetectorKind) -> Self {
+        Self {
+            detector: Detector::new(kind),
+            seam_padding: Self::DEFAULT_SEAM_PADDING,
+            descriptors: true,
+        }
+    }
+
+    /// The regions of `img` in its own pixel coordinates. For a full-turn
+    /// panorama the image is padded circularly, and of the two copies of a region
+    /// near the seam only the one whose centroid lies inside the image is kept.
+    pub fn regions(
+        &self,
+        img: &GrayImage,
+        geometry: &ImageGeometry,
+    ) -> Result<Vec<Region>, FeatureError> {
+        Ok(self
+            .detect(img, geometry, false)?
+            .into_iter()
+            .map(|(r, _)| r)
+            .collect())
+    }
+
+    /// The features of `img`: bearing, angular size and (if asked) descriptor of
+    /// every region inside the geometry's useful area.
+    pub fn features(
+        &self,
+        img: &GrayImage,
+        geometry: &ImageGeometry,
+    ) -> Result<Vec<Feature>, FeatureError> {
+        Ok(self
+            .located(img, geometry)?
+            .into_iter()
+            .map(|(_, f)| f)
+            .collect())
+    }
+
+    /// The features with the regions they come from (pixel coordinates and shape).
+    pub fn located(
+        &self,
+        img: &GrayImage,
+        geometry: &ImageGeometry,
+    ) -> Result<Vec<(Region, Feature)>, FeatureError> {
+        Ok(self
+            .detect(img, geometry, self.descriptors)?
+            .into_iter()
+            .filter_map(|(r, descriptor)| {
+                let bearing = geometry.pixel_to_bearing(r.x, r.y)?;
+                let feature = Feature {
+                    bearing,
+                    scale: angular_size(geometry, &r),
+                    descriptor,
+                };
+                Some((r, feature))
+            })
+            .collect())
+    }
+
+    fn detect(
+        &self,
+        img: &GrayImage,
+        geometry: &ImageGeometry,
+        describe: bool,
+    ) -> Result<Vec<(Region, Option<cataglyph_core::Descriptor>)>, FeatureError> {
+        geometry.validate()?;
+        geometry.check_image_size(img.width(), img.height())?;
+        let wraps = matches!(
+            geometry,
+            ImageGeometry::Cylindrical { .. } | ImageGeometry::Equirectangular { .. }
+        );
+        let pad = if wraps {
+            self.seam_padding.min(img.width())
+        } else {
+            0
+        };
+        let run = |mat: &opencv::core::Mat| -> Result<Vec<(Region, Option<cataglyph_core::Descriptor>)>, FeatureError> {
+            if describe {
+                self.detector.described(mat)
+            } else {
+                Ok(self.detector.regions(mat)?.into_iter().map(|r| (r, None)).collect())
+            }
+        };
+        if pad == 0 {
+            return run(&img.mat);
+        }
+        let padded = img.padded_circularly(pad as i32)?;
+        let (pad, width) = (f64::from(pad), f64::from(img.width()));
+        // Pixel centres are at integers: column c of the image covers [c - 0.5, c + 0.5).
+        Ok(run(&padded)?
+            .into_iter()
+            .map(|(r, d)| (r.shifted(-pad), d))
+            .filter(|(r, _)| r.x >= -0.5 && r.x < width - 0.5)
+            .collect())
+    }
+}
+
+/// The angle a region's equivalent diameter spans at its place in the image.
+fn angular_size(g: &ImageGeometry, r: &Region) -> f64 {
+    let h = r.equivalent_diameter() / 2.0;
+    let angle = |a: Option<Bearing>, b: Option<Bearing>| {
+        Some(
+            a?.to_unit_vector()
+                .dot(&b?.to_unit_vector())
+                .clamp(-1.0, 1.0)
+                .acos(),
+        )
+    };
+    angle(
+        g.pixel_to_bearing(r.x - h, r.y),
+        g.pixel_to_bearing(r.x + h, r.y),
+    )
+    .or_else(|| {
+        angle(
+            g.pixel_to_bearing(r.x, r.y - h),
+            g.pixel_to_bearing(r.x, r.y + h),
+        )
+    })
+    .unwrap_or(0.0)
+}

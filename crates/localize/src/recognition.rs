@@ -1,0 +1,378 @@
+//! Place recognition (Section 2.3): match the query panorama's features against
+//! every stored signature, keep the matches one essential matrix explains, and
+//! rank the places by those verified inliers.
+//!
+//! Conventions of a [`Hypothesis`]: the first panorama is the query (where the
+//! robot is), the second is the map place. `heading` is the place panorama's
+//! heading relative to the query's (counter-clockwise; the visual compass: add
+//! it to the robot's heading to get the heading the place was recorded with),
+//! and `direction` is the azimuth, in the query panorama's frame, of the
+//! direction from the robot towards the place.
+
+use std::borrow::Borrow;
+
+use cataglyph_core::{Feature, Signature};
+use nalgebra::Vector3;
+
+use crate::essential::refine::{refine, Motion};
+use crate::essential::{Correspondence, EightPoint, PlanarLinear, PlanarTwoPoint, RelativePose};
+use crate::matching::{match_descriptors, DescriptorSet, MatchConfig};
+use crate::ransac::{ransac, Consensus, Estimator, RansacConfig};
+use crate::vocabulary::{InvertedIndex, Vocabulary, VocabularyConfig};
+use crate::LocalizeError;
+
+/// Levenberg-Marquardt steps when [`RecognizerConfig::refine`] is on.
+const REFINE_ITERATIONS: usize = 10;
+
+/// Which two-view model verifies the matches.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum GeometryModel {
+    /// The general essential matrix by the eight-point algorithm: the paper's.
+    #[default]
+    EightPoint,
+    /// Flat-world motion, minimal two-point samples, linear refit.
+    PlanarTwoPoint,
+    /// Flat-world motion, three-point linear samples.
+    PlanarLinear,
+}
+
+/// Settings of the [`PlaceRecognizer`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RecognizerConfig {
+    /// Descriptor matching.
+    pub matching: MatchConfig,
+    /// The geometric model of the verification.
+    pub model: GeometryModel,
+    /// The consensus loop (its seed is mixed with each place's id).
+    pub ransac: RansacConfig,
+    /// A place needs at least this many verified inliers to be a hypothesis.
+    pub min_inliers: usize,
+    /// With a vocabulary: verify only the `k` places it scores best. `None`
+    /// verifies every place.
+    pub shortlist: Option<usize>,
+    /// The result is ambiguous when the second hypothesis has at least this
+    /// fraction of the first one's inliers.
+    pub ambiguity_ratio: f64,
+    /// Refine each hypothesis's pose on its inliers by Levenberg-Marquardt on
+    /// the angular error ([`crate::essential::refine`]); `false` keeps the
+    /// paper's linear refit.
+    pub refine: bool,
+}
+
+impl RecognizerConfig {
+    /// The paper's method as it stands: every place matched, the eight-point
+    /// algorithm in plain RANSAC, no refinement.
+    pub fn paper() -> Self {
+        Self {
+            model: GeometryModel::EightPoint,
+            ransac: RansacConfig::paper(),
+            shortlist: None,
+            refine: false,
+            ..Self::default()
+        }
+    }
+}
+
+impl Default for RecognizerConfig {
+    fn default() -> Self {
+        Self {
+            matching: MatchConfig::default(),
+            model: GeometryModel::default(),
+            ransac: RansacConfig::default(),
+            min_inliers: 12,
+            shortlist: Some(20),
+            ambiguity_ratio: 0.8,
+            refine: true,
+        }
+    }
+}
+
+/// One candidate place for the query panorama.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Hypothesis {
+    /// The place's id in the map.
+    pub place: u32,
+    /// The place's name.
+    pub name: String,
+    /// Descriptor matches before verification.
+    pub matches: usize,
+    /// Matches that the verified two-view geometry explains.
+    pub inliers: usize,
+    /// `inliers` over the sum of all hypotheses' inliers.
+    pub probability: f64,
+    /// Heading of the place's panorama relative to the query's, radians,
+    /// counter-clockwise, in `(-pi, pi]`.
+    pub heading: f64,
+    /// Azimuth of the direction towards the place in the query's frame,
+    /// radians, in `(-pi, pi]`.
+    pub direction: f64,
+    /// Median parallax of the inliers, radians: the angle between a feature's
+    /// bearing from the place and its bearing from the query turned into the
+    /// place's frame. Near zero (below about a degree) the robot stands at the
+    /// place: `heading` holds but `direction` is undefined.
+    pub parallax: f64,
+    /// The full relative pose (query = first panorama, place = second).
+    pub pose: RelativePose,
+}
+
+/// The ranked hypotheses for one query.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Localization {
+    /// Places with enough verified inliers, most inliers first (ties by id).
+    pub hypotheses: Vec<Hypothesis>,
+    /// Whether the best two are too close to tell apart.
+    pub ambiguous: bool,
+}
+
+impl Localization {
+    /// The best hypothesis, if any place was verified.
+    pub fn best(&self) -> Option<&Hypothesis> {
+        self.hypotheses.first()
+    }
+}
+
+struct Place {
+    id: u32,
+    name: String,
+    descriptors: DescriptorSet,
+    /// Unit bearing of each descriptor's feature.
+    bearings: Vec<Vector3<f64>>,
+}
+
+/// Localises a panorama against the signatures of a map.
+pub struct PlaceRecognizer {
+    places: Vec<Place>,
+    index: Option<InvertedIndex>,
+    config: RecognizerConfig,
+}
+
+/// A signature's descriptors with the unit bearing of each one's feature.
+type Described = (DescriptorSet, Vec<Vector3<f64>>);
+
+/// The descriptors of `features` and the unit bearings of the same features.
+fn described(features: &[Feature]) -> Result<Option<Described>, LocalizeError> {
+    Ok(DescriptorSet::from_features(features)?.map(|(set, idx)| {
+        let bearings = idx
+            .iter()
+            .map(|&i| features[i].bearing.to_unit_vector())
+            .collect();
+        (set, bearings)
+    }))
+}
+
+impl PlaceRecognizer {
+    /// A recognizer over `signatures` (features without a descriptor are
+    /// ignored). An error for no place, a repeated id, or descriptors of
+    /// different lengths.
+    ///
+    /// The signatures may come one by one (an iterator that loads or makes
+    /// each): only the matching layout of each is kept, so a large map need
+    /// not be in memory twice.
+    pub fn new<S: Borrow<Signature>>(
+        signatures: impl IntoIterator<Item = S>,
+        config: RecognizerConfig,
+    ) -> Result<Self, LocalizeError> {
+        if !(0.0..=1.0).contains(&config.ambiguity_ratio) || config.ransac.threshold.is_nan() {
+            return Err(LocalizeError::InvalidConfig(
+                "ambiguity ratio in [0, 1] and a threshold".into(),
+            ));
+        }
+        let mut ids = std::collections::HashSet::new();
+        let mut dim = None;
+        let mut places = Vec::new();
+        for s in signatures {
+            let s = s.borrow();
+            if !ids.insert(s.id) {
+                return Err(LocalizeError::DuplicatePlace(s.id));
+            }
+            let (descriptors, bearings) = match described(&s.features)? {
+                Some(d) => d,
+                None => (DescriptorSet::new(dim.unwrap_or(1), [])?, Vec::new()),
+            };
+            if !descriptors.is_empty() {
+                let d = *dim.get_or_insert(descriptors.dim());
+                if d != descriptors.dim() {
+                    return Err(LocalizeError::DescriptorLength {
+                        index: 0,
+                        found: descriptors.dim(),
+                        expected: d,
+                    });
+                }
+            }
+            places.push(Place {
+                id: s.id,
+                name: s.name.clone(),
+                descriptors,
+                bearings,
+            });
+        }
+        if places.is_empty() {
+            return Err(LocalizeError::NoPlaces);
+        }
+        Ok(Self {
+            places,
+            index: None,
+            config,
+        })
+    }
+
+    /// Trains a vocabulary on the map's own descriptors.
+    pub fn train_vocabulary(&self, config: &VocabularyConfig) -> Result<Vocabulary, LocalizeError> {
+        let described: Vec<&Place> = self
+            .places
+            .iter()
+            .filter(|p| !p.descriptors.is_empty())
+            .collect();
+        let dim = described.first().map_or(1, |p| p.descriptors.dim());
+        let all = DescriptorSet::new(
+            dim,
+            described
+                .iter()
+                .flat_map(|p| (0..p.descriptors.len()).map(|i| p.descriptors.get(i))),
+        )?;
+        if all.is_empty() {
+            return Err(LocalizeError::InvalidConfig(
+                "the map has no descriptors to train a vocabulary on".into(),
+            ));
+        }
+        Vocabulary::train(&all, config)
+    }
+
+    /// Uses `vocabulary` to shortlist places ([`RecognizerConfig::shortlist`]).
+    pub fn with_vocabulary(mut self, vocabulary: Vocabulary) -> Result<Self, LocalizeError> {
+        let sets: Vec<&DescriptorSet> = self.places.iter().map(|p| &p.descriptors).collect();
+        self.index = Some(InvertedIndex::new(vocabulary, &sets)?);
+        Ok(self)
+    }
+
+    /// The vocabulary in use, if any.
+    pub fn vocabulary(&self) -> Option<&Vocabulary> {
+        self.index.as_ref().map(InvertedIndex::vocabulary)
+    }
+
+    /// Number of places.
+    pub fn len(&self) -> usize {
+        self.places.len()
+    }
+
+    /// Whether there is no place (never true for a constructed recognizer).
+    pub fn is_empty(&self) -> bool {
+        self.places.is_empty()
+    }
+
+    /// The ranked places for a query panorama's features (bearings in the
+    /// query's frame). No descriptor in the query gives no hypothesis; a
+    /// descriptor length that differs from the map's is an error.
+    pub fn localize(&self, query: &[Feature]) -> Result<Localization, LocalizeError> {
+        let Some((descriptors, bearings)) = described(query)? else {
+            return Ok(Localization {
+                hypotheses: Vec::new(),
+                ambiguous: false,
+            });
+        };
+        if let Some(p) = self.places.iter().find(|p| !p.descriptors.is_empty()) {
+            if p.descriptors.dim() != descriptors.dim() {
+                return Err(LocalizeError::DescriptorLength {
+                    index: 0,
+                    found: descriptors.dim(),
+                    expected: p.descriptors.dim(),
+                });
+            }
+        }
+        let candidates: Vec<usize> = match (&self.index, self.config.shortlist) {
+            (Some(index), Some(k)) => index.shortlist(&descriptors, k),
+            _ => (0..self.places.len()).collect(),
+        };
+        let mut hypotheses: Vec<Hypothesis> = candidates
+            .into_iter()
+            .filter_map(|i| self.verify(&descriptors, &bearings, &self.places[i]))
+            .filter(|h| h.inliers >= self.config.min_inliers)
+            .collect();
+        hypotheses.sort_by(|a, b| b.inliers.cmp(&a.inliers).then(a.place.cmp(&b.place)));
+        let total: usize = hypotheses.iter().map(|h| h.inliers).sum();
+        for h in &mut hypotheses {
+            h.probability = h.inliers as f64 / total as f64;
+        }
+        let ambiguous = match hypotheses.as_slice() {
+            [first, second, ..] => {
+                second.inliers as f64 >= self.config.ambiguity_ratio * first.inliers as f64
+            }
+            _ => false,
+        };
+        Ok(Localization {
+            hypotheses,
+            ambiguous,
+        })
+    }
+
+    /// Matches the query against one place and verifies the matches.
+    fn verify(
+        &self,
+        descriptors: &DescriptorSet,
+        bearings: &[Vector3<f64>],
+        place: &Place,
+    ) -> Option<Hypothesis> {
+        let matches = match_descriptors(descriptors, &place.descriptors, &self.config.matching);
+        // Fewer matches than the inliers a hypothesis needs: no RANSAC can
+        // help, and on a handful of chance matches it would run to its limit.
+        if matches.len() < self.config.min_inliers {
+            return None;
+        }
+        let data: Vec<Correspondence> = matches
+            .iter()
+            .map(|m| Correspondence {
+                first: bearings[m.query],
+                second: place.bearings[m.train],
+            })
+            .collect();
+        let ransac_config = RansacConfig {
+            seed: self.config.ransac.seed ^ u64::from(place.id).wrapping_mul(0x9e37_79b9_7f4a_7c15),
+            ..self.config.ransac
+        };
+        let consensus = match self.config.model {
+            GeometryModel::EightPoint => run(&EightPoint::default(), &data, &ransac_config),
+            GeometryModel::PlanarTwoPoint => run(&PlanarTwoPoint::default(), &data, &ransac_config),
+            GeometryModel::PlanarLinear => run(&PlanarLinear::default(), &data, &ransac_config),
+        }?;
+        if consensus.inliers.len() < self.config.min_inliers {
+            return None;
+        }
+        let inliers: Vec<Correspondence> = consensus.inliers.iter().map(|&i| data[i]).collect();
+        let pose = if self.config.refine {
+            let motion = match self.config.model {
+                GeometryModel::EightPoint => Motion::General,
+                GeometryModel::PlanarTwoPoint | GeometryModel::PlanarLinear => Motion::Planar,
+            };
+            refine(&consensus.model, &inliers, motion, REFINE_ITERATIONS)
+        } else {
+            consensus.model
+        };
+        let mut parallax: Vec<f64> = inliers
+            .iter()
+            .map(|c| (pose.rotation() * c.first).angle(&c.second))
+            .collect();
+        parallax.sort_by(f64::total_cmp);
+        Some(Hypothesis {
+            parallax: parallax.get(parallax.len() / 2).copied().unwrap_or(0.0),
+            place: place.id,
+            name: place.name.clone(),
+            matches: matches.len(),
+            inliers: consensus.inliers.len(),
+            probability: 0.0,
+            heading: pose.heading(),
+            direction: pose.direction_azimuth(),
+            pose,
+        })
+    }
+}
+
+fn run<E>(
+    estimator: &E,
+    data: &[Correspondence],
+    config: &RansacConfig,
+) -> Option<Consensus<RelativePose>>
+where
+    E: Estimator<Datum = Correspondence, Model = RelativePose>,
+{
+    ransac(estimator, data, config)
+}

@@ -1,0 +1,210 @@
+//! End to end: `cataglyph features` and `cataglyph eval homing`.
+use std::path::PathBuf;
+use std::process::Command;
+
+fn cataglyph(args: &[&str]) -> std::process::Output {
+    Command::new(env!("CARGO_BIN_EXE_cataglyph"))
+        .args(args)
+        .output()
+        .expect("the binary runs")
+}
+
+fn temp(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!(
+        "cataglyph-cli-features-{name}-{}",
+        std::process::id()
+    ));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+fn ok(o: &std::process::Output) {
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+}
+
+#[test]
+fn features_of_a_rendered_panorama() {
+    let dir = temp("one");
+    let pano = dir.join("p.png");
+    let p = pano.to_str().unwrap();
+    ok(&cataglyph(&[
+        "render",
+        "panorama",
+        "--world",
+        "square-room",
+        "--at",
+        "2,1.7",
+        "--width",
+        "720",
+        "--rows",
+        "180",
+        "--out",
+        p,
+    ]));
+    let draw = dir.join("drawn.png");
+    let o = cataglyph(&[
+        "features",
+        "--image",
+        p,
+        "--detector",
+        "mser",
+        "--json",
+        "--draw",
+        draw.to_str().unwrap(),
+    ]);
+    ok(&o);
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let n = v["count"].as_u64().unwrap();
+    assert!(n > 50, "{n} features");
+    assert_eq!(v["geometry"]["width"], 720);
+    for f in v["features"].as_array().unwrap() {
+        let az = f["azimuth_deg"].as_f64().unwrap();
+        let el = f["elevation_deg"].as_f64().unwrap();
+        assert!((0.0..360.0).contains(&az) && el.abs() <= 45.0 + 1e-9);
+    }
+    let drawn = image::open(&draw).unwrap();
+    assert_eq!((drawn.width(), drawn.height()), (720, 180));
+    let o = cataglyph(&["features", "--image", p, "--detector", "dog"]);
+    ok(&o);
+    assert!(String::from_utf8_lossy(&o.stdout).contains("dog features"));
+    std::fs::remove_dir_all(dir).unwrap();
+}
+
+#[test]
+fn eval_homing_rows_and_plot() {
+    let dir = temp("eval");
+    let grid = dir.join("grid");
+    ok(&cataglyph(&[
+        "render",
+        "grid",
+        "--world",
+        "square-room",
+        "--nx",
+        "3",
+        "--ny",
+        "2",
+        "--spacing",
+        "0.6",
+        "--width",
+        "720",
+        "--rows",
+        "120",
+        "--vfov",
+        "40",
+        "--out",
+        grid.to_str().unwrap(),
+    ]));
+    let plot = dir.join("homes.svg");
+    let o = cataglyph(&[
+        "eval",
+        "homing",
+        "--dataset",
+        grid.to_str().unwrap(),
+        "--detector",
+        "all",
+        "--band",
+        "all,lower",
+        "--json",
+        "--plot",
+        plot.to_str().unwrap(),
+    ]);
+    ok(&o);
+    let rows: Vec<serde_json::Value> = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(rows.len(), 4);
+    for r in &rows {
+        for k in [
+            "detector",
+            "band",
+            "mean",
+            "median",
+            "std",
+            "score",
+            "best_home",
+            "n",
+            "le90",
+            "le10",
+        ] {
+            assert!(!r[k].is_null(), "{k} missing in {r}");
+        }
+        assert_eq!(r["n"], 30);
+        assert!((0.0..=1.0).contains(&r["le90"].as_f64().unwrap()));
+    }
+    assert_eq!(rows[0]["detector"], "mser");
+    assert_eq!(rows[1]["band"], "lower");
+    let svg = std::fs::read_to_string(&plot).unwrap();
+    assert!(svg.contains("<svg") && svg.contains("polyline"));
+    // one home: 5 tasks
+    let o = cataglyph(&[
+        "eval",
+        "homing",
+        "--dataset",
+        grid.to_str().unwrap(),
+        "--home",
+        "1_1",
+        "--json",
+    ]);
+    ok(&o);
+    let rows: Vec<serde_json::Value> = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(rows[0]["n"], 5);
+    let table = cataglyph(&["eval", "homing", "--dataset", grid.to_str().unwrap()]);
+    ok(&table);
+    assert!(
+        String::from_utf8_lossy(&table.stdout).starts_with("| detector | band | mean | median |")
+    );
+    std::fs::remove_dir_all(dir).unwrap();
+}
+
+#[test]
+fn bad_input_is_one_clear_line() {
+    let dir = temp("bad");
+    let junk = dir.join("junk.png");
+    std::fs::write(&junk, b"no image here").unwrap();
+    let small = dir.join("small.png");
+    image::GrayImage::new(40, 20).save(&small).unwrap();
+    let geo = dir.join("geo.json");
+    std::fs::write(&geo, r#"{"geometry": {"kind": "cylindrical", "width": 720, "rows": 180, "focal": 100, "horizon_row": 90}}"#).unwrap();
+    let empty = dir.join("empty");
+    std::fs::create_dir_all(&empty).unwrap();
+    std::fs::write(empty.join("dataset.json"), r#"{"geometry": {"kind": "cylindrical", "width": 720, "rows": 180, "focal": 100, "horizon_row": 90}}"#).unwrap();
+    std::fs::write(
+        empty.join("database_entries.csv"),
+        "X [mm], Y [mm], Z [mm], Heading [degrees], Filename\n",
+    )
+    .unwrap();
+    let (j, s, g, e) = (
+        junk.to_str().unwrap(),
+        small.to_str().unwrap(),
+        geo.to_str().unwrap(),
+        empty.to_str().unwrap(),
+    );
+    let cases: &[(&[&str], &str)] = &[
+        (&["features", "--image", j], "cannot read"),
+        (&["features", "--image", "no-such.png"], "no such file"),
+        (&["features", "--image", s, "--geometry", g], "720 x 180"),
+        (
+            &["features", "--image", s, "--detector", "harris"],
+            "unknown detector",
+        ),
+        (&["eval", "homing", "--dataset", e], "no image"),
+        (
+            &["eval", "homing", "--dataset", e, "--band", "middle"],
+            "elevation band",
+        ),
+        (
+            &["eval", "homing", "--dataset", "no-such-dir"],
+            "no-such-dir",
+        ),
+    ];
+    for (args, word) in cases {
+        let o = cataglyph(args);
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(!o.status.success(), "{args:?} succeeded");
+        assert_eq!(err.trim_end().lines().count(), 1, "{args:?}: {err}");
+        assert!(
+            err.contains(word),
+            "{args:?}: '{err}' should mention {word}"
+        );
+    }
+    std::fs::remove_dir_all(dir).unwrap();
+}
