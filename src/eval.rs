@@ -81,7 +81,9 @@ pub fn run(cmd: EvalCommand) -> Result<()> {
     let homes = home.map(|h| vec![h]);
     let mut rows = Vec::new();
     for &detector in &detectors {
+        let started = std::time::Instant::now();
         let features = extract(&ds, detector)?;
+        let extracted = started.elapsed();
         for &band in &bands {
             let eval = evaluate(&ds, &features, band, homes.as_deref())
                 .with_context(|| "no homing task: every place is at the same position")?;
@@ -91,6 +93,15 @@ pub fn run(cmd: EvalCommand) -> Result<()> {
                 eval,
             });
         }
+        eprintln!(
+            "{}: features of {} images in {:.2} s; {} band(s) x {} tasks homed in {:.3} s",
+            detector.name(),
+            ds.entries.len(),
+            extracted.as_secs_f64(),
+            bands.len(),
+            rows.last().map_or(0, |r| r.eval.metrics.n),
+            (started.elapsed() - extracted).as_secs_f64()
+        );
     }
     if args.json {
         let v: Vec<_> = rows

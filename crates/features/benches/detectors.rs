@@ -42,6 +42,13 @@ fn bench(c: &mut Criterion) {
     g.bench_function("mser_cataglyph", |b| {
         b.iter(|| mser.features(black_box(&img), &geometry).unwrap().len())
     });
+    let unpadded = Extractor {
+        seam_padding: 0,
+        ..mser
+    };
+    g.bench_function("mser_cataglyph_no_seam", |b| {
+        b.iter(|| unpadded.features(black_box(&img), &geometry).unwrap().len())
+    });
     g.bench_function("dog_sift_opencv", |b| {
         let mut sift = SIFT::create_def().unwrap();
         b.iter(|| {

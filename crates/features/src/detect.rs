@@ -148,27 +148,28 @@ impl Region {
         self
     }
 
-    fn from_points(points: &Vector<Point>) -> Option<Self> {
+    fn from_points(points: &[Point]) -> Option<Self> {
         let n = points.len() as f64;
-        if n < 1.0 {
+        if points.is_empty() {
             return None;
         }
-        let (mut sx, mut sy) = (0.0, 0.0);
-        for p in points.iter() {
-            sx += f64::from(p.x);
-            sy += f64::from(p.y);
+        // One pass: sums of x, y and their products, in integers (exact).
+        let (mut sx, mut sy, mut sxx, mut sxy, mut syy) = (0i64, 0i64, 0i64, 0i64, 0i64);
+        for p in points {
+            let (x, y) = (i64::from(p.x), i64::from(p.y));
+            sx += x;
+            sy += y;
+            sxx += x * x;
+            sxy += x * y;
+            syy += y * y;
         }
-        let (cx, cy) = (sx / n, sy / n);
-        let (mut xx, mut xy, mut yy) = (0.0, 0.0, 0.0);
-        for p in points.iter() {
-            let (dx, dy) = (f64::from(p.x) - cx, f64::from(p.y) - cy);
-            xx += dx * dx;
-            xy += dx * dy;
-            yy += dy * dy;
-        }
+        let (cx, cy) = (sx as f64 / n, sy as f64 / n);
+        let xx = sxx as f64 / n - cx * cx;
+        let xy = sxy as f64 / n - cx * cy;
+        let yy = syy as f64 / n - cy * cy;
         // A pixel is a unit square: add its own variance so one-pixel-wide regions
         // keep a non-degenerate ellipse.
-        let m = [xx / n + 1.0 / 12.0, xy / n, yy / n + 1.0 / 12.0];
+        let m = [xx + 1.0 / 12.0, xy, yy + 1.0 / 12.0];
         let size = 2.0 * (n / std::f64::consts::PI).sqrt();
         Some(Self {
             x: cx,
@@ -269,7 +270,7 @@ impl Detector {
                 self.mser()?.detect_regions(mat, &mut points, &mut boxes)?;
                 Ok(points
                     .iter()
-                    .filter_map(|p| Region::from_points(&p))
+                    .filter_map(|p| Region::from_points(p.as_slice()))
                     .collect())
             }
             DetectorKind::Dog => {

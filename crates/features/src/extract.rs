@@ -43,7 +43,7 @@ impl Extractor {
         geometry: &ImageGeometry,
     ) -> Result<Vec<Region>, FeatureError> {
         Ok(self
-            .detect(img, geometry, false)?
+            .detect(img, geometry, Output::Regions)?
             .into_iter()
             .map(|(r, _)| r)
             .collect())
@@ -70,7 +70,15 @@ impl Extractor {
         geometry: &ImageGeometry,
     ) -> Result<Vec<(Region, Feature)>, FeatureError> {
         Ok(self
-            .detect(img, geometry, self.descriptors)?
+            .detect(
+                img,
+                geometry,
+                if self.descriptors {
+                    Output::Described
+                } else {
+                    Output::Regions
+                },
+            )?
             .into_iter()
             .filter_map(|(r, descriptor)| {
                 let bearing = geometry.pixel_to_bearing(r.x, r.y)?;
@@ -88,7 +96,7 @@ impl Extractor {
         &self,
         img: &GrayImage,
         geometry: &ImageGeometry,
-        describe: bool,
+        output: Output,
     ) -> Result<Vec<(Region, Option<cataglyph_core::Descriptor>)>, FeatureError> {
         geometry.validate()?;
         geometry.check_image_size(img.width(), img.height())?;
@@ -102,11 +110,11 @@ impl Extractor {
             0
         };
         let run = |mat: &opencv::core::Mat| -> Result<Vec<(Region, Option<cataglyph_core::Descriptor>)>, FeatureError> {
-            if describe {
-                self.detector.described(mat)
-            } else {
-                Ok(self.detector.regions(mat)?.into_iter().map(|r| (r, None)).collect())
-            }
+            let plain = |r: Vec<Region>| r.into_iter().map(|r| (r, None)).collect();
+            Ok(match output {
+                Output::Described => self.detector.described(mat)?,
+                Output::Regions => plain(self.detector.regions(mat)?),
+            })
         };
         if pad == 0 {
             return run(&img.mat);
@@ -120,6 +128,15 @@ impl Extractor {
             .filter(|(r, _)| r.x >= -0.5 && r.x < width - 0.5)
             .collect())
     }
+}
+
+/// What detection returns.
+#[derive(Clone, Copy)]
+enum Output {
+    /// Regions, no descriptors.
+    Regions,
+    /// Regions with SIFT descriptors.
+    Described,
 }
 
 /// The angle a region's equivalent diameter spans at its place in the image.
