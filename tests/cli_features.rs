@@ -1,27 +1,7 @@
 //! End to end: `cataglyph features` and `cataglyph eval homing`.
-use std::path::PathBuf;
-use std::process::Command;
+mod common;
 
-fn cataglyph(args: &[&str]) -> std::process::Output {
-    Command::new(env!("CARGO_BIN_EXE_cataglyph"))
-        .args(args)
-        .output()
-        .expect("the binary runs")
-}
-
-fn temp(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!(
-        "cataglyph-cli-features-{name}-{}",
-        std::process::id()
-    ));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
-}
-
-fn ok(o: &std::process::Output) {
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-}
+use common::{cataglyph, ok, one_line_error, temp};
 
 #[test]
 fn features_of_a_rendered_panorama() {
@@ -197,14 +177,7 @@ fn bad_input_is_one_clear_line() {
         ),
     ];
     for (args, word) in cases {
-        let o = cataglyph(args);
-        let err = String::from_utf8_lossy(&o.stderr);
-        assert!(!o.status.success(), "{args:?} succeeded");
-        assert_eq!(err.trim_end().lines().count(), 1, "{args:?}: {err}");
-        assert!(
-            err.contains(word),
-            "{args:?}: '{err}' should mention {word}"
-        );
+        one_line_error(args, word);
     }
     std::fs::remove_dir_all(dir).unwrap();
 }

@@ -1,24 +1,13 @@
 //! End to end: `cataglyph map info` and `cataglyph map export` on a map written
 //! through the library, and on files that are not maps.
+mod common;
+
+use common::{cataglyph, one_line_error, temp};
+
 use std::path::PathBuf;
-use std::process::Command;
 
 use cataglyph_core::{Bearing, Descriptor, Feature, Pose2};
 use cataglyph_map::{MapWriter, NewPlace, Provenance};
-
-fn cataglyph(args: &[&str]) -> std::process::Output {
-    Command::new(env!("CARGO_BIN_EXE_cataglyph"))
-        .args(args)
-        .output()
-        .expect("the binary runs")
-}
-
-fn scratch(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("cataglyph-cli-map-{name}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
-}
 
 /// Three places on a line, 0.5 m apart, each with two features.
 fn write_map(dir: &std::path::Path) -> PathBuf {
@@ -54,7 +43,7 @@ fn write_map(dir: &std::path::Path) -> PathBuf {
 
 #[test]
 fn info_prints_the_table_and_json() {
-    let dir = scratch("info");
+    let dir = temp("info");
     let map = write_map(&dir);
     let out = cataglyph(&["map", "info", map.to_str().unwrap()]);
     assert!(
@@ -86,7 +75,7 @@ fn info_prints_the_table_and_json() {
 
 #[test]
 fn export_writes_the_whole_map_in_degrees() {
-    let dir = scratch("export");
+    let dir = temp("export");
     let map = write_map(&dir);
     let json = dir.join("line.json");
     let out = cataglyph(&[
@@ -126,7 +115,7 @@ fn export_writes_the_whole_map_in_degrees() {
 
 #[test]
 fn bad_maps_and_paths_are_one_clear_line() {
-    let dir = scratch("bad");
+    let dir = temp("bad");
     let map = write_map(&dir);
     let noise = dir.join("noise.sqlite");
     std::fs::write(
@@ -164,15 +153,7 @@ fn bad_maps_and_paths_are_one_clear_line() {
         (vec!["map", "export", map.to_str().unwrap()], "required"),
     ];
     for (args, word) in cases {
-        let out = cataglyph(&args);
-        let err = String::from_utf8_lossy(&out.stderr);
-        assert!(!out.status.success(), "{args:?} succeeded");
-        assert_eq!(err.trim_end().lines().count(), 1, "{args:?}: {err}");
-        assert!(
-            err.contains(word),
-            "{args:?}: '{err}' should mention {word}"
-        );
-        assert!(!err.contains("panicked"), "{args:?}: {err}");
+        one_line_error(&args, word);
     }
     std::fs::remove_dir_all(&dir).unwrap();
 }

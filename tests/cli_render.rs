@@ -1,23 +1,7 @@
 //! End to end: `cataglyph render` as a user runs it.
-use std::path::PathBuf;
-use std::process::Command;
+mod common;
 
-fn cataglyph(args: &[&str]) -> std::process::Output {
-    Command::new(env!("CARGO_BIN_EXE_cataglyph"))
-        .args(args)
-        .output()
-        .expect("the binary runs")
-}
-
-fn temp(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!(
-        "cataglyph-cli-render-{name}-{}",
-        std::process::id()
-    ));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
-}
+use common::{cataglyph, one_line_error, temp};
 
 #[test]
 fn panorama_writes_the_image_and_its_geometry() {
@@ -307,14 +291,7 @@ fn bad_input_is_one_clear_line() {
         ),
     ];
     for (args, word) in cases {
-        let o = cataglyph(args);
-        let err = String::from_utf8_lossy(&o.stderr);
-        assert!(!o.status.success(), "{args:?} succeeded");
-        assert_eq!(err.trim_end().lines().count(), 1, "{args:?}: {err}");
-        assert!(
-            err.contains(word),
-            "{args:?}: '{err}' should mention {word}"
-        );
+        one_line_error(args, word);
     }
     assert!(!dir.join("x.png").exists());
     std::fs::remove_dir_all(dir).unwrap();

@@ -1,5 +1,9 @@
 //! End to end: the `cataglyph robot` and `cataglyph ptu` verbs against the
 //! simulators, as a user runs them; Ctrl-C and a killed client included.
+mod common;
+
+use common::cataglyph;
+
 use std::io::{BufRead, BufReader};
 use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
@@ -7,13 +11,6 @@ use std::time::{Duration, Instant};
 use cataglyph_robot::sim_link::spawn_tcp;
 use cataglyph_robot::sim_pioneer::{Connection, PioneerSim, PioneerSimConfig};
 use cataglyph_robot::tokio;
-
-fn cataglyph(args: &[&str]) -> std::process::Output {
-    Command::new(env!("CARGO_BIN_EXE_cataglyph"))
-        .args(args)
-        .output()
-        .expect("the binary runs")
-}
 
 fn runtime() -> tokio::runtime::Runtime {
     tokio::runtime::Builder::new_multi_thread()

@@ -1,12 +1,7 @@
 //! End to end: the `cataglyph sim` verbs as a user runs them.
-use std::process::Command;
+mod common;
 
-fn cataglyph(args: &[&str]) -> std::process::Output {
-    Command::new(env!("CARGO_BIN_EXE_cataglyph"))
-        .args(args)
-        .output()
-        .expect("the binary runs")
-}
+use common::{cataglyph, one_line_error};
 
 #[test]
 fn bad_input_is_one_clear_line_and_a_failure() {
@@ -35,15 +30,7 @@ fn bad_input_is_one_clear_line_and_a_failure() {
         ),
     ];
     for (args, word) in cases {
-        let out = cataglyph(args);
-        let err = String::from_utf8_lossy(&out.stderr);
-        assert!(!out.status.success(), "{args:?} succeeded");
-        assert_eq!(err.trim_end().lines().count(), 1, "{args:?}: {err}");
-        assert!(
-            err.contains(word),
-            "{args:?}: '{err}' should mention {word}"
-        );
-        assert!(!err.contains("panicked"), "{args:?}: {err}");
+        one_line_error(args, word);
     }
 }
 

@@ -1,0 +1,42 @@
+//! What the end-to-end tests share: running the binary, scratch folders, and the
+//! check that bad input is one clear error line.
+#![allow(dead_code)] // each test file uses its own share of these
+
+use std::path::PathBuf;
+use std::process::{Command, Output};
+
+/// Runs `cataglyph` with `args`.
+pub fn cataglyph(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_cataglyph"))
+        .args(args)
+        .output()
+        .expect("the binary runs")
+}
+
+/// A fresh, empty scratch folder for one test.
+pub fn temp(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("cataglyph-cli-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+/// Fails the test with the command's error output unless it succeeded.
+pub fn ok(o: &Output) {
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+}
+
+/// Runs `args`, which must fail with exactly one error line mentioning `word`
+/// and no panic; returns that line.
+pub fn one_line_error(args: &[&str], word: &str) -> String {
+    let out = cataglyph(args);
+    let err = String::from_utf8_lossy(&out.stderr).into_owned();
+    assert!(!out.status.success(), "{args:?} succeeded");
+    assert_eq!(err.trim_end().lines().count(), 1, "{args:?}: {err}");
+    assert!(
+        err.contains(word),
+        "{args:?}: '{err}' should mention {word}"
+    );
+    assert!(!err.contains("panicked"), "{args:?}: {err}");
+    err
+}
