@@ -3,6 +3,7 @@
 mod eval;
 mod features;
 mod map;
+mod panorama;
 mod ptu;
 mod render;
 mod robot;
@@ -43,6 +44,9 @@ enum Command {
     /// The PTU-46 pan-tilt unit.
     #[command(subcommand)]
     Ptu(ptu::PtuCommand),
+    /// Panoramas: stitch a rotating camera's images, unwrap mirror images.
+    #[command(subcommand)]
+    Panorama(panorama::PanoramaCommand),
 }
 
 fn main() -> ExitCode {
@@ -88,6 +92,7 @@ fn main() -> ExitCode {
         Command::Eval(cmd) => eval::run(cmd),
         Command::Robot(cmd) => robot::run(cmd),
         Command::Ptu(cmd) => ptu::run(cmd),
+        Command::Panorama(cmd) => panorama::run(cmd),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

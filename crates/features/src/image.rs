@@ -42,6 +42,16 @@ impl GrayImage {
         })
     }
 
+    /// The pixels, row-major (copied).
+    pub fn to_raw(&self) -> Result<Vec<u8>, FeatureError> {
+        let mat = if self.mat.is_continuous() {
+            self.mat.clone()
+        } else {
+            self.mat.try_clone()?
+        };
+        Ok(mat.data_bytes()?.to_vec())
+    }
+
     /// Width in pixels.
     pub fn width(&self) -> u32 {
         self.mat.cols() as u32
@@ -83,6 +93,7 @@ mod tests {
         assert_eq!((p.cols(), p.rows()), (8, 3));
         let row: Vec<u8> = (0..8).map(|x| *p.at_2d::<u8>(1, x).unwrap()).collect();
         assert_eq!(row, vec![6, 7, 4, 5, 6, 7, 4, 5]);
+        assert_eq!(img.to_raw().unwrap(), px);
         assert!(GrayImage::from_raw(4, 3, &px[..11]).is_err());
         assert!(GrayImage::from_raw(0, 3, &[]).is_err());
     }
