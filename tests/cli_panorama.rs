@@ -1,24 +1,10 @@
 //! End to end: `cataglyph panorama` as a user runs it, on views the renderer
 //! makes with `cataglyph render views`.
-use std::path::{Path, PathBuf};
-use std::process::Command;
+mod common;
 
-fn cataglyph(args: &[&str]) -> std::process::Output {
-    Command::new(env!("CARGO_BIN_EXE_cataglyph"))
-        .args(args)
-        .output()
-        .expect("the binary runs")
-}
+use std::path::Path;
 
-fn temp(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!(
-        "cataglyph-cli-panorama-{name}-{}",
-        std::process::id()
-    ));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
-}
+use common::{cataglyph, temp};
 
 /// Renders views with `render views`; returns their files and the focal length.
 fn views(dir: &Path, pans: &str, size: &str) -> (Vec<String>, f64) {
