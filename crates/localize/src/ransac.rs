@@ -26,8 +26,12 @@ pub trait Estimator {
     fn estimate(&self, sample: &[Self::Datum]) -> Vec<Self::Model>;
 
     /// Candidate models fitted to all of `inliers` (at least
-    /// [`Estimator::MIN_SAMPLES`] of them); empty where no fit exists.
-    fn refit(&self, inliers: &[Self::Datum]) -> Vec<Self::Model>;
+    /// [`Estimator::MIN_SAMPLES`] of them); empty where no fit exists. By
+    /// default the same as [`Estimator::estimate`], for solvers whose estimate
+    /// is already a least-squares fit of any number of data.
+    fn refit(&self, inliers: &[Self::Datum]) -> Vec<Self::Model> {
+        self.estimate(inliers)
+    }
 
     /// How far `datum` is from fitting `model` (for the two-view solvers: an
     /// angle in radians); compared with [`RansacConfig::threshold`].

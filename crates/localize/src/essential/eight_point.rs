@@ -174,10 +174,6 @@ impl Estimator for EightPoint {
             .collect()
     }
 
-    fn refit(&self, inliers: &[Correspondence]) -> Vec<RelativePose> {
-        self.estimate(inliers)
-    }
-
     fn residual(&self, model: &RelativePose, datum: &Correspondence) -> f64 {
         model.angular_error(datum, self.min_parallax)
     }
