@@ -9,7 +9,7 @@ pub enum MapError {
     #[error("{}: no such map file", .0.display())]
     NotFound(PathBuf),
     /// The file exists and is not a Cataglyph map.
-    #[error("{}: not a Cataglyph map ({reason})", path.display())]
+    #[error("{}: not a Cataglyph map ({})", path.display(), one_line(reason))]
     NotAMap {
         /// The file.
         path: PathBuf,
@@ -17,7 +17,7 @@ pub enum MapError {
         reason: String,
     },
     /// The file is a map but damaged.
-    #[error("{}: the map is corrupt ({detail})", path.display())]
+    #[error("{}: the map is corrupt ({})", path.display(), one_line(detail))]
     Corrupt {
         /// The file.
         path: PathBuf,
@@ -41,7 +41,7 @@ pub enum MapError {
     #[error("{}: already exists; remove it or choose another path", .0.display())]
     Exists(PathBuf),
     /// The map file cannot be created (no such folder, no permission).
-    #[error("{}: cannot create the map file ({source})", path.display())]
+    #[error("{}: cannot create the map file ({})", path.display(), one_line(&source.to_string()))]
     Create {
         /// The file.
         path: PathBuf,
@@ -60,9 +60,32 @@ pub enum MapError {
         source: std::io::Error,
     },
     /// An SQLite error not covered above.
-    #[error("map database: {0}")]
+    #[error("map database: {}", one_line(&.0.to_string()))]
     Sqlite(#[from] rusqlite::Error),
     /// Writing the JSON export failed.
     #[error("map export: {0}")]
     Export(#[from] serde_json::Error),
+}
+
+/// `text` on one line: SQLite quotes schema statements, line breaks and all, in
+/// its messages, and an error is one line.
+fn one_line(text: &str) -> String {
+    text.split_whitespace().collect::<Vec<_>>().join(" ")
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn messages_quoting_sql_stay_on_one_line() {
+        let e = MapError::Corrupt {
+            path: "m.sqlite".into(),
+            detail: "malformed schema \"TABLE edges (\n    a INTEGER,\n    b INTEGER\n)\"".into(),
+        };
+        assert_eq!(
+            e.to_string(),
+            "m.sqlite: the map is corrupt (malformed schema \"TABLE edges ( a INTEGER, b INTEGER )\")"
+        );
+    }
 }

@@ -381,7 +381,7 @@ fn a_build_killed_half_way_does_not_load() {
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig { cases: 48, ..ProptestConfig::default() })]
+#![proptest_config(ProptestConfig { cases: 48, ..ProptestConfig::default() })]
 
     /// Any byte of a map changed: open gives a map or an error, never a panic.
     #[test]
@@ -400,4 +400,20 @@ proptest! {
         }
         std::fs::remove_dir_all(&dir).unwrap();
     }
+}
+
+/// The byte change that CI's random proptest case found: SQLite then quotes the
+/// edges table's statement, line breaks and all, and the error kept them.
+#[test]
+fn a_damaged_schema_is_reported_on_one_line() {
+    let dir = scratch("schema");
+    let path = dir.join("m.sqlite");
+    write_map(&path, 4);
+    let mut bytes = std::fs::read(&path).unwrap();
+    let len = bytes.len();
+    bytes[8_468_680_360_216_497_235_usize % len] = 96;
+    std::fs::write(&path, &bytes).unwrap();
+    let e = Map::open(&path).unwrap_err();
+    assert_eq!(e.to_string().lines().count(), 1, "{e}");
+    std::fs::remove_dir_all(&dir).unwrap();
 }
