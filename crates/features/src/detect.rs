@@ -198,17 +198,40 @@ impl Region {
         }
     }
 
-    fn keypoint(&self, index: usize) -> Result<KeyPoint, FeatureError> {
+    /// The region as a keypoint for OpenCV's SIFT descriptor, tagged with the
+    /// octave and layer of the scale pyramid that matches its size
+    /// ([`pyramid_level`]), as the DoG detector tags its own.
+    fn keypoint(&self, index: usize, dog: &DogParams) -> Result<KeyPoint, FeatureError> {
+        let (octave, layer) = pyramid_level(self.size, dog);
         Ok(KeyPoint::new_coords(
             self.x as f32,
             self.y as f32,
             self.size as f32,
             self.angle.map_or(0.0, |a| a as f32),
             self.response as f32,
-            0,
+            (octave & 0xff) | (layer << 8),
             index as i32,
         )?)
     }
+}
+
+/// The octave and layer of SIFT's scale pyramid whose blur matches a region
+/// of diameter `size` pixels: the level at which the DoG detector would have
+/// found a keypoint of that size (`size = 2 sigma 2^(octave + layer /
+/// layers)`). OpenCV computes a provided keypoint's descriptor on the image of
+/// the level packed into its `octave` field; left at 0, every region would be
+/// described on the full-resolution image with a window as large as the
+/// region (slow, and aliased for large regions). Octaves start at -1 (the
+/// doubled image) like OpenCV's.
+pub fn pyramid_level(size: f64, dog: &DogParams) -> (i32, i32) {
+    let layers = dog.n_octave_layers.max(1);
+    let q = (size / (2.0 * dog.sigma)).max(f64::MIN_POSITIVE).log2();
+    if !q.is_finite() || q < 0.0 {
+        return (-1, layers);
+    }
+    let octave = q.floor();
+    let layer = ((q - octave) * f64::from(layers)).round() as i32;
+    (octave.min(30.0) as i32, layer.clamp(0, layers))
 }
 
 /// A detector and its parameters.
@@ -316,7 +339,7 @@ impl Detector {
             DetectorKind::Mser => {
                 let regions = self.regions(mat)?;
                 for (i, r) in regions.iter().enumerate() {
-                    kps.push(r.keypoint(i)?);
+                    kps.push(r.keypoint(i, &self.dog)?);
                 }
                 sift.compute(mat, &mut kps, &mut desc)?;
                 regions
@@ -336,5 +359,33 @@ impl Detector {
             slot.1 = Some(Descriptor(values.to_vec()));
         }
         Ok(out)
+    }
+}
+
+#[cfg(test)]
+mod pyramid_tests {
+    use super::*;
+
+    #[test]
+    fn a_size_maps_to_the_level_that_would_have_found_it() {
+        let dog = DogParams::default();
+        let size = |o: i32, l: i32| 2.0 * 1.6 * 2f64.powf(f64::from(o) + f64::from(l) / 3.0);
+        for o in 0..6 {
+            for l in 0..3 {
+                assert_eq!(
+                    pyramid_level(size(o, l), &dog),
+                    (o, l),
+                    "octave {o} layer {l}"
+                );
+            }
+        }
+        // Between levels: the nearer layer; the top layer of an octave is the
+        // bottom of the next one.
+        assert_eq!(pyramid_level(size(2, 0) * 1.05, &dog), (2, 0));
+        assert_eq!(pyramid_level(size(2, 3) * 0.98, &dog), (2, 3));
+        // Below the first octave: the doubled image; nonsense sizes too.
+        for s in [1.0, 0.0, -3.0, f64::NAN] {
+            assert_eq!(pyramid_level(s, &dog).0, -1);
+        }
     }
 }

@@ -5,7 +5,7 @@
 //! OpenCV as normalised image coordinates (`K = I`, threshold = the same
 //! angle). One thread for both.
 //!
-//! cargo bench -p cataglyph-localize --features opencv --bench opencv
+//! cargo bench -p cataglyph-localize --bench opencv
 use std::time::Duration;
 
 use cataglyph_localize::essential::refine::{refine, Motion};

@@ -45,7 +45,9 @@ pub mod vocabulary;
 
 pub use error::LocalizeError;
 
-pub use recognition::{GeometryModel, Hypothesis, Localization, PlaceRecognizer, RecognizerConfig};
+pub use recognition::{
+    Duplicates, GeometryModel, Hypothesis, Localization, PlaceRecognizer, RecognizerConfig,
+};
 
 /// Descriptor sets for the unit tests.
 #[cfg(test)]

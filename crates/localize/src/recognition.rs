@@ -15,7 +15,9 @@ use cataglyph_core::{Feature, Signature};
 use nalgebra::Vector3;
 
 use crate::essential::refine::{refine, Motion};
-use crate::essential::{Correspondence, EightPoint, PlanarLinear, PlanarTwoPoint, RelativePose};
+use crate::essential::{
+    Correspondence, EightPoint, PlanarLinear, PlanarTwoPoint, RelativePose, RotationOnly,
+};
 use crate::matching::{match_descriptors, DescriptorSet, MatchConfig};
 use crate::ransac::{ransac, Consensus, Estimator, RansacConfig};
 use crate::vocabulary::{InvertedIndex, Vocabulary, VocabularyConfig};
@@ -57,6 +59,79 @@ pub struct RecognizerConfig {
     /// the angular error ([`crate::essential::refine`]); `false` keeps the
     /// paper's linear refit.
     pub refine: bool,
+    /// Also fit a rotation alone ([`crate::essential::rotation`]) and take it
+    /// when it explains at least as many matches as the two-view model: a
+    /// query taken at the place itself, where the essential matrix is
+    /// undefined and the solvers refuse every sample. `false` is the paper's
+    /// method, which then finds no model for such a place.
+    pub rotation_check: bool,
+    /// Keep one feature of each group of duplicates, in the map and in the
+    /// query ([`Duplicates`]); `None` (the paper) keeps them all.
+    pub duplicates: Option<Duplicates>,
+}
+
+/// Features that are one image region detected twice: MSER reports a region
+/// at several thresholds of its nested family, with nearly the same centre,
+/// size and descriptor. Such twins defeat Lowe's ratio test (the second
+/// nearest descriptor is the twin of the nearest), so a true match is lost;
+/// on the rendered robot lab, keeping one of each doubles the matches
+/// between neighbouring places.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Duplicates {
+    /// Bearings closer than this are one place in the image, radians.
+    pub angle: f64,
+    /// Angular sizes within this ratio of each other are one size.
+    pub scale_ratio: f64,
+}
+
+impl Default for Duplicates {
+    fn default() -> Self {
+        Self {
+            angle: 0.2f64.to_radians(),
+            scale_ratio: 1.5,
+        }
+    }
+}
+
+impl Duplicates {
+    /// The features with every later duplicate of an earlier one left out.
+    pub fn distinct(&self, features: &[Feature]) -> Vec<Feature> {
+        use std::collections::HashMap;
+        let cell = self.angle.max(1e-9);
+        let key = |f: &Feature| {
+            (
+                (f.bearing.azimuth / cell).floor() as i64,
+                (f.bearing.elevation / cell).floor() as i64,
+            )
+        };
+        let columns = (std::f64::consts::TAU / cell).ceil() as i64;
+        let mut grid: HashMap<(i64, i64), Vec<usize>> = HashMap::new();
+        let mut kept: Vec<Feature> = Vec::with_capacity(features.len());
+        for f in features {
+            let (ka, ke) = key(f);
+            let v = f.bearing.to_unit_vector();
+            let twin = (-1..=1).any(|da| {
+                (-1..=1).any(|de| {
+                    grid.get(&((ka + da).rem_euclid(columns), ke + de))
+                        .is_some_and(|ids| {
+                            ids.iter().any(|&i| {
+                                let k: &Feature = &kept[i];
+                                let (a, b) = (k.scale.max(f.scale), k.scale.min(f.scale));
+                                k.bearing.to_unit_vector().angle(&v) < self.angle
+                                    && a <= b * self.scale_ratio
+                            })
+                        })
+                })
+            });
+            if !twin {
+                grid.entry((ka.rem_euclid(columns), ke))
+                    .or_default()
+                    .push(kept.len());
+                kept.push(f.clone());
+            }
+        }
+        kept
+    }
 }
 
 impl RecognizerConfig {
@@ -68,6 +143,8 @@ impl RecognizerConfig {
             ransac: RansacConfig::paper(),
             shortlist: None,
             refine: false,
+            rotation_check: false,
+            duplicates: None,
             ..Self::default()
         }
     }
@@ -83,6 +160,8 @@ impl Default for RecognizerConfig {
             shortlist: Some(20),
             ambiguity_ratio: 0.8,
             refine: true,
+            rotation_check: true,
+            duplicates: Some(Duplicates::default()),
         }
     }
 }
@@ -116,7 +195,7 @@ pub struct Hypothesis {
 }
 
 /// The ranked hypotheses for one query.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, Default)]
 pub struct Localization {
     /// Places with enough verified inliers, most inliers first (ties by id).
     pub hypotheses: Vec<Hypothesis>,
@@ -149,8 +228,20 @@ pub struct PlaceRecognizer {
 /// A signature's descriptors with the unit bearing of each one's feature.
 type Described = (DescriptorSet, Vec<Vector3<f64>>);
 
-/// The descriptors of `features` and the unit bearings of the same features.
-fn described(features: &[Feature]) -> Result<Option<Described>, LocalizeError> {
+/// The descriptors of `features` and the unit bearings of the same features,
+/// one feature of each group of duplicates (see [`Duplicates`]).
+fn described(
+    features: &[Feature],
+    duplicates: Option<Duplicates>,
+) -> Result<Option<Described>, LocalizeError> {
+    let distinct;
+    let features = match duplicates {
+        Some(d) => {
+            distinct = d.distinct(features);
+            &distinct[..]
+        }
+        None => features,
+    };
     Ok(DescriptorSet::from_features(features)?.map(|(set, idx)| {
         let bearings = idx
             .iter()
@@ -185,7 +276,7 @@ impl PlaceRecognizer {
             if !ids.insert(s.id) {
                 return Err(LocalizeError::DuplicatePlace(s.id));
             }
-            let (descriptors, bearings) = match described(&s.features)? {
+            let (descriptors, bearings) = match described(&s.features, config.duplicates)? {
                 Some(d) => d,
                 None => (DescriptorSet::new(dim.unwrap_or(1), [])?, Vec::new()),
             };
@@ -264,11 +355,42 @@ impl PlaceRecognizer {
     /// query's frame). No descriptor in the query gives no hypothesis; a
     /// descriptor length that differs from the map's is an error.
     pub fn localize(&self, query: &[Feature]) -> Result<Localization, LocalizeError> {
-        let Some((descriptors, bearings)) = described(query)? else {
-            return Ok(Localization {
-                hypotheses: Vec::new(),
-                ambiguous: false,
-            });
+        let Some((descriptors, bearings)) = self.query(query)? else {
+            return Ok(Localization::default());
+        };
+        let candidates: Vec<usize> = match (&self.index, self.config.shortlist) {
+            (Some(index), Some(k)) => index.shortlist(&descriptors, k),
+            _ => (0..self.places.len()).collect(),
+        };
+        Ok(self.rank(&descriptors, &bearings, candidates))
+    }
+
+    /// The ranking of [`Self::localize`] among the given places only (ids;
+    /// unknown ids are ignored), without the vocabulary's shortlist: the check
+    /// of a navigating robot that believes it is at one of a few places.
+    pub fn localize_among(
+        &self,
+        query: &[Feature],
+        places: &[u32],
+    ) -> Result<Localization, LocalizeError> {
+        let Some((descriptors, bearings)) = self.query(query)? else {
+            return Ok(Localization::default());
+        };
+        let candidates: Vec<usize> = self
+            .places
+            .iter()
+            .enumerate()
+            .filter(|(_, p)| places.contains(&p.id))
+            .map(|(i, _)| i)
+            .collect();
+        Ok(self.rank(&descriptors, &bearings, candidates))
+    }
+
+    /// The query's descriptors and bearings, checked against the map's
+    /// descriptor length; `None` without a descriptor.
+    fn query(&self, query: &[Feature]) -> Result<Option<Described>, LocalizeError> {
+        let Some((descriptors, bearings)) = described(query, self.config.duplicates)? else {
+            return Ok(None);
         };
         if let Some(p) = self.places.iter().find(|p| !p.descriptors.is_empty()) {
             if p.descriptors.dim() != descriptors.dim() {
@@ -279,13 +401,19 @@ impl PlaceRecognizer {
                 });
             }
         }
-        let candidates: Vec<usize> = match (&self.index, self.config.shortlist) {
-            (Some(index), Some(k)) => index.shortlist(&descriptors, k),
-            _ => (0..self.places.len()).collect(),
-        };
+        Ok(Some((descriptors, bearings)))
+    }
+
+    /// Verifies the candidate places (indices) and ranks them.
+    fn rank(
+        &self,
+        descriptors: &DescriptorSet,
+        bearings: &[Vector3<f64>],
+        candidates: Vec<usize>,
+    ) -> Localization {
         let mut hypotheses: Vec<Hypothesis> = candidates
             .into_iter()
-            .filter_map(|i| self.verify(&descriptors, &bearings, &self.places[i]))
+            .filter_map(|i| self.verify(descriptors, bearings, &self.places[i]))
             .filter(|h| h.inliers >= self.config.min_inliers)
             .collect();
         hypotheses.sort_by(|a, b| b.inliers.cmp(&a.inliers).then(a.place.cmp(&b.place)));
@@ -299,10 +427,10 @@ impl PlaceRecognizer {
             }
             _ => false,
         };
-        Ok(Localization {
+        Localization {
             hypotheses,
             ambiguous,
-        })
+        }
     }
 
     /// Matches the query against one place and verifies the matches.
@@ -333,23 +461,45 @@ impl PlaceRecognizer {
             GeometryModel::EightPoint => run(&EightPoint::default(), &data, &ransac_config),
             GeometryModel::PlanarTwoPoint => run(&PlanarTwoPoint::default(), &data, &ransac_config),
             GeometryModel::PlanarLinear => run(&PlanarLinear::default(), &data, &ransac_config),
-        }?;
-        if consensus.inliers.len() < self.config.min_inliers {
+        };
+        let turned = if self.config.rotation_check {
+            ransac(&RotationOnly, &data, &ransac_config).filter(|r| {
+                consensus
+                    .as_ref()
+                    .map_or(true, |c| r.inliers.len() >= c.inliers.len())
+            })
+        } else {
+            None
+        };
+        let (pose, inliers) = match (turned, consensus) {
+            (Some(r), _) => {
+                // No baseline: the translation is undefined, and the parallax
+                // (near zero) says so.
+                (RelativePose::new(r.model, Vector3::x_axis()), r.inliers)
+            }
+            (None, Some(c)) => {
+                let inliers: Vec<Correspondence> = c.inliers.iter().map(|&i| data[i]).collect();
+                let pose = if self.config.refine {
+                    let motion = match self.config.model {
+                        GeometryModel::EightPoint => Motion::General,
+                        GeometryModel::PlanarTwoPoint | GeometryModel::PlanarLinear => {
+                            Motion::Planar
+                        }
+                    };
+                    refine(&c.model, &inliers, motion, REFINE_ITERATIONS)
+                } else {
+                    c.model
+                };
+                (pose, c.inliers)
+            }
+            (None, None) => return None,
+        };
+        if inliers.len() < self.config.min_inliers {
             return None;
         }
-        let inliers: Vec<Correspondence> = consensus.inliers.iter().map(|&i| data[i]).collect();
-        let pose = if self.config.refine {
-            let motion = match self.config.model {
-                GeometryModel::EightPoint => Motion::General,
-                GeometryModel::PlanarTwoPoint | GeometryModel::PlanarLinear => Motion::Planar,
-            };
-            refine(&consensus.model, &inliers, motion, REFINE_ITERATIONS)
-        } else {
-            consensus.model
-        };
         let mut parallax: Vec<f64> = inliers
             .iter()
-            .map(|c| (pose.rotation() * c.first).angle(&c.second))
+            .map(|&i| (pose.rotation() * data[i].first).angle(&data[i].second))
             .collect();
         parallax.sort_by(f64::total_cmp);
         Some(Hypothesis {
@@ -357,7 +507,7 @@ impl PlaceRecognizer {
             place: place.id,
             name: place.name.clone(),
             matches: matches.len(),
-            inliers: consensus.inliers.len(),
+            inliers: inliers.len(),
             probability: 0.0,
             heading: pose.heading(),
             direction: pose.direction_azimuth(),
@@ -375,4 +525,42 @@ where
     E: Estimator<Datum = Correspondence, Model = RelativePose>,
 {
     ransac(estimator, data, config)
+}
+
+#[cfg(test)]
+mod duplicate_tests {
+    use super::*;
+    use cataglyph_core::Bearing;
+
+    fn at(az_deg: f64, el_deg: f64, scale: f64) -> Feature {
+        Feature {
+            bearing: Bearing::new(az_deg.to_radians(), el_deg.to_radians()),
+            scale,
+            descriptor: None,
+        }
+    }
+
+    #[test]
+    fn twins_go_and_distinct_features_stay() {
+        let d = Duplicates::default();
+        let features = [
+            at(10.0, 0.0, 0.02),
+            // The same region a threshold later: a twin.
+            at(10.05, 0.05, 0.025),
+            // Same place, clearly larger: another region of the family.
+            at(10.0, 0.0, 0.05),
+            // Elsewhere.
+            at(10.5, 0.0, 0.02),
+            // Across the seam from 359.95 degrees.
+            at(359.95, 1.0, 0.02),
+            at(0.05, 1.0, 0.021),
+        ];
+        let kept = d.distinct(&features);
+        let az: Vec<f64> = kept
+            .iter()
+            .map(|f| (f.bearing.azimuth.to_degrees() * 100.0).round() / 100.0)
+            .collect();
+        assert_eq!(az, [10.0, 10.0, 10.5, 359.95]);
+        assert!(d.distinct(&[]).is_empty());
+    }
 }

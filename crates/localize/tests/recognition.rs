@@ -283,3 +283,32 @@ fn two_identical_places_are_ambiguous() {
     let top: Vec<u32> = result.hypotheses[..2].iter().map(|h| h.place).collect();
     assert!(top.contains(&6) && top.contains(&100), "{top:?}");
 }
+
+#[test]
+fn localising_among_a_few_places_ranks_only_those() {
+    let w = world(7);
+    let signatures = map(&w);
+    let recognizer = PlaceRecognizer::new(&signatures, RecognizerConfig::default()).unwrap();
+    let mut rng = ChaCha8Rng::seed_from_u64(6);
+    let features = query(&w, &grid_pose(12), &mut rng);
+    // The place itself among its neighbours: on top.
+    let among = recognizer
+        .localize_among(&features, &[7, 11, 12, 13, 17])
+        .unwrap();
+    assert_eq!(among.best().unwrap().place, 12);
+    assert!(among
+        .hypotheses
+        .iter()
+        .all(|h| [7, 11, 12, 13, 17].contains(&h.place)));
+    // Without the place: another one of those asked, or none; never place 12.
+    let without = recognizer.localize_among(&features, &[0, 24, 999]).unwrap();
+    assert!(without
+        .hypotheses
+        .iter()
+        .all(|h| [0, 24].contains(&h.place)));
+    assert!(recognizer
+        .localize_among(&features, &[])
+        .unwrap()
+        .hypotheses
+        .is_empty());
+}

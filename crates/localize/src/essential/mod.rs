@@ -21,12 +21,14 @@
 //!   from three or more points and a minimal two-point solver;
 //! - [`decompose`]: rotation and translation direction from `E`, with the
 //!   cheirality check done on bearings;
-//! - [`refine`]: Levenberg-Marquardt on the angular error of the inliers.
+//! - [`refine`]: Levenberg-Marquardt on the angular error of the inliers;
+//! - [`rotation`]: the rotation alone, for two panoramas taken at one place.
 
 pub mod decompose;
 pub mod eight_point;
 pub mod planar;
 pub mod refine;
+pub mod rotation;
 
 use cataglyph_core::angle::wrap_pi;
 use cataglyph_core::Bearing;
@@ -35,6 +37,7 @@ use nalgebra::{Matrix3, Rotation3, Unit, Vector3};
 pub use decompose::Cheirality;
 pub use eight_point::EightPoint;
 pub use planar::{PlanarLinear, PlanarTwoPoint};
+pub use rotation::RotationOnly;
 
 /// The smallest parallax (angle between the two rays of a correspondence, once
 /// both are in one frame) at which the sign of a triangulated depth is trusted:
