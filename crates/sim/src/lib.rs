@@ -7,9 +7,12 @@
 //! [`experiments`] runs the paper's sweeps over those disturbances.
 //! [`render`] paints rooms with real photographs and renders the paper's cameras
 //! in them: panoramas, pinhole views on a pan-tilt unit, mirror images, grids.
+//! [`robot`] puts a simulated Pioneer with its cameras in those rooms, behind
+//! the same traits as the hardware, on a simulated clock.
 #![deny(missing_docs)]
 
 pub mod experiments;
 pub mod plot;
 pub mod point_world;
 pub mod render;
+pub mod robot;
