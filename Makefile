@@ -25,9 +25,11 @@ deps:
 build: deps
 	$(CARGO) build --release -j$(JOBS)
 
-# Until the navigation demo exists: the paper's Section 4.1 simulation.
+# The demo: the simulated Pioneer in the rendered robot lab localises in the
+# bundled map, plans a path of places and homes along it; the plot shows the
+# map, the path and the driven trajectory.
 run: build
-	./target/release/cataglyph sim paper --runs 200 --seed 1 --plot target/sim-paper.svg
+	./target/release/cataglyph navigate --map maps/robot-lab.sqlite --goal 3_8 --start 6.3,1.1,45 --plot target/navigate.svg
 
 test: deps
 	$(CARGO) fmt --all -- --check

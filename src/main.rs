@@ -2,8 +2,11 @@
 
 mod eval;
 mod features;
+mod localize;
 mod map;
+mod navigate;
 mod panorama;
+mod plan;
 mod ptu;
 mod render;
 mod robot;
@@ -27,7 +30,7 @@ enum Command {
     /// Simulations: the paper's point world (Section 4.1).
     #[command(subcommand)]
     Sim(sim::SimCommand),
-    /// Place-signature maps: what one holds, and its export as JSON.
+    /// Place-signature maps: build one from a data set, what one holds, its export as JSON.
     #[command(subcommand)]
     Map(map::MapCommand),
     /// Images of the textured worlds: panoramas, grids of them, pan-tilt views.
@@ -35,6 +38,24 @@ enum Command {
     Render(render::RenderCommand),
     /// The invariant features (MSER, DoG) of one image, as bearings.
     Features(features::FeaturesArgs),
+    /// Global localisation: the places of a map a panorama was taken at.
+    ///
+    /// The panorama's features (with the detector and parameters the map was
+    /// built with) are matched against the places and verified by the
+    /// essential matrix. An empty list, exit status 0, means "not localised";
+    /// errors exit non-zero.
+    ///
+    /// Example: cataglyph localize --map maps/robot-lab.sqlite --panorama pano.png --json
+    Localize(localize::LocalizeArgs),
+    /// The shortest route of places between two places of a map.
+    ///
+    /// Example: cataglyph plan --map maps/lab.sqlite --from 0_0 --to '#17' --json
+    Plan(plan::PlanArgs),
+    /// Navigate: localise in a map, plan a path of places, home node to node
+    /// (simulated robot, protocol simulators, or the robot).
+    ///
+    /// Example: cataglyph navigate --map maps/robot-lab.sqlite --goal 3_8 --start 6.25,1.0,0 --plot nav.svg
+    Navigate(Box<navigate::NavigateArgs>),
     /// Evaluations on data sets, as in the paper.
     #[command(subcommand)]
     Eval(eval::EvalCommand),
@@ -89,6 +110,9 @@ fn main() -> ExitCode {
         Command::Map(cmd) => map::run(cmd),
         Command::Render(cmd) => render::run(cmd),
         Command::Features(args) => features::run(args),
+        Command::Localize(args) => localize::run(args),
+        Command::Plan(args) => plan::run(args),
+        Command::Navigate(args) => navigate::run(*args),
         Command::Eval(cmd) => eval::run(cmd),
         Command::Robot(cmd) => robot::run(cmd),
         Command::Ptu(cmd) => ptu::run(cmd),

@@ -227,26 +227,35 @@ fn parse_pans(s: &str) -> Result<Pans, String> {
     Ok(Pans((0..n).map(|i| start + step * i as f64).collect()))
 }
 
-/// A preset by name, or a world file (textures beside it or in the data folder).
-fn load_scene(name: &str) -> Result<Scene> {
+/// A world by preset name, or from a world file, with the folder its
+/// textures may lie in.
+pub fn load_world(name: &str) -> Result<(World, Option<PathBuf>)> {
     let path = Path::new(name);
-    let (world, dir) = if path.is_file() {
+    if path.is_file() {
         let text =
             std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
-        (
+        Ok((
             World::from_json(&text, name)?,
             path.parent().map(Path::to_path_buf),
-        )
+        ))
     } else {
-        (presets::load(name)?, None)
-    };
-    Ok(Scene::new(
-        &world,
-        &TextureSearch::standard(dir.as_deref()),
-    )?)
+        Ok((presets::load(name)?, None))
+    }
 }
 
-fn with_threads<T: Send>(
+/// The scene of a world (textures beside its file or in the data folder).
+pub fn scene_of(world: &World, dir: Option<&Path>) -> Result<Scene> {
+    Ok(Scene::new(world, &TextureSearch::standard(dir))?)
+}
+
+/// A preset by name, or a world file (textures beside it or in the data folder).
+fn load_scene(name: &str) -> Result<Scene> {
+    let (world, dir) = load_world(name)?;
+    scene_of(&world, dir.as_deref())
+}
+
+/// Runs `f` on `threads` worker threads (rayon's default pool when `None`).
+pub fn with_threads<T: Send>(
     threads: Option<usize>,
     f: impl FnOnce() -> Result<T> + Send,
 ) -> Result<T> {

@@ -2,7 +2,7 @@
 //! through the library, and on files that are not maps.
 mod common;
 
-use common::{cataglyph, one_line_error, temp};
+use common::{cataglyph, ok, one_line_error, small_room_grid, temp};
 
 use std::path::PathBuf;
 
@@ -155,5 +155,211 @@ fn bad_maps_and_paths_are_one_clear_line() {
     for (args, word) in cases {
         one_line_error(&args, word);
     }
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn build_makes_a_map_of_a_rendered_grid() {
+    let dir = temp("build");
+    let grid = small_room_grid(&dir);
+    let map = dir.join("room.sqlite");
+    let build = |out: &std::path::Path, extra: &[&str]| {
+        let mut args = vec![
+            "map",
+            "build",
+            "--dataset",
+            grid.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ];
+        args.extend_from_slice(extra);
+        cataglyph(&args)
+    };
+    let o = build(&map, &[]);
+    ok(&o);
+    assert!(o.stdout.is_empty());
+    let said = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        said.contains("9 places") && said.contains("12 edges"),
+        "{said}"
+    );
+
+    let info = cataglyph(&["map", "info", map.to_str().unwrap(), "--json"]);
+    ok(&info);
+    let v: serde_json::Value = serde_json::from_slice(&info.stdout).unwrap();
+    assert_eq!(v["places"], 9);
+    assert_eq!(v["places_with_pose"], 9);
+    assert_eq!(v["edges"], 12, "the grid's four-neighbour edges");
+    assert_eq!(v["descriptor_length"], 128);
+    assert_eq!(v["features"], v["described_features"]);
+    assert!(v["features"].as_u64().unwrap() > 9 * 50, "{v}");
+    assert!(v["vocabulary_words"].as_u64().unwrap() > 10, "{v}");
+    let p = &v["provenance"];
+    assert_eq!(p["detector"], "mser");
+    assert_eq!(p["parameters"]["extractor"]["detector"]["mser"]["delta"], 5);
+    assert_eq!(p["parameters"]["dataset"]["geometry"]["width"], 720);
+    assert_eq!(p["parameters"]["camera_height"], 1.0);
+    assert_eq!(p["parameters"]["edges"], "grid");
+    let text = cataglyph(&["map", "info", map.to_str().unwrap()]);
+    ok(&text);
+    assert!(
+        String::from_utf8_lossy(&text.stdout).contains("places               9 (9 with a pose)")
+    );
+
+    // Places are named after their images and keep their poses.
+    let json = dir.join("room.json");
+    ok(&cataglyph(&[
+        "map",
+        "export",
+        map.to_str().unwrap(),
+        "--out",
+        json.to_str().unwrap(),
+    ]));
+    let e: serde_json::Value = serde_json::from_slice(&std::fs::read(&json).unwrap()).unwrap();
+    let centre = e["places"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|p| p["name"] == "1_1")
+        .unwrap();
+    assert_eq!(centre["image"], "1_1.png");
+    assert!((centre["pose"]["x"].as_f64().unwrap() - 2.0).abs() < 1e-9);
+    assert!((centre["pose"]["y"].as_f64().unwrap() - 1.7).abs() < 1e-9);
+
+    // The same data set and settings give the same bytes, whatever the threads.
+    let again = dir.join("again.sqlite");
+    ok(&build(&again, &["--threads", "1"]));
+    assert!(
+        std::fs::read(&map).unwrap() == std::fs::read(&again).unwrap(),
+        "two builds differ"
+    );
+
+    // Other rules, a feature cap, the DoG detector.
+    let knn = dir.join("knn.sqlite");
+    ok(&build(
+        &knn,
+        &[
+            "--edges",
+            "knn:2",
+            "--detector",
+            "dog",
+            "--max-features",
+            "40",
+            "--vocabulary-words",
+            "100",
+        ],
+    ));
+    let v: serde_json::Value = serde_json::from_slice(
+        &cataglyph(&["map", "info", knn.to_str().unwrap(), "--json"]).stdout,
+    )
+    .unwrap();
+    assert_eq!(v["provenance"]["detector"], "dog");
+    assert_eq!(v["features"], 9 * 40);
+    assert!(v["vocabulary_words"].as_u64().unwrap() <= 100);
+    assert!(v["edges"].as_u64().unwrap() >= 9);
+
+    // Bad input: one line each, and no map left behind.
+    let no_poses = dir.join("no-poses");
+    std::fs::create_dir_all(&no_poses).unwrap();
+    std::fs::copy(grid.join("dataset.json"), no_poses.join("dataset.json")).unwrap();
+    std::fs::copy(grid.join("0_0.png"), no_poses.join("a.png")).unwrap();
+    let broken = dir.join("broken");
+    std::fs::create_dir_all(&broken).unwrap();
+    for f in ["dataset.json", "database_entries.csv"] {
+        std::fs::copy(grid.join(f), broken.join(f)).unwrap();
+    }
+    std::fs::write(broken.join("0_0.png"), b"not an image").unwrap();
+    let (g, m, n, b) = (
+        grid.to_str().unwrap(),
+        map.to_str().unwrap(),
+        no_poses.to_str().unwrap(),
+        broken.to_str().unwrap(),
+    );
+    let fresh = dir.join("fresh.sqlite");
+    let f = fresh.to_str().unwrap();
+    let missing = dir.join("missing");
+    let cases: Vec<(Vec<&str>, &str)> = vec![
+        (
+            vec![
+                "map",
+                "build",
+                "--dataset",
+                missing.to_str().unwrap(),
+                "--out",
+                f,
+            ],
+            "no such data set",
+        ),
+        (
+            vec!["map", "build", "--dataset", g, "--out", m],
+            "already exists",
+        ),
+        (
+            vec![
+                "map",
+                "build",
+                "--dataset",
+                g,
+                "--out",
+                f,
+                "--edges",
+                "mesh",
+            ],
+            "knn:K",
+        ),
+        (
+            vec![
+                "map",
+                "build",
+                "--dataset",
+                g,
+                "--out",
+                f,
+                "--edges",
+                "knn:0",
+            ],
+            "knn:K",
+        ),
+        (vec!["map", "build", "--dataset", n, "--out", f], "no poses"),
+        (vec!["map", "build", "--dataset", b, "--out", f], "0_0.png"),
+        (
+            vec![
+                "map",
+                "build",
+                "--dataset",
+                g,
+                "--out",
+                f,
+                "--detector",
+                "harris",
+            ],
+            "unknown detector",
+        ),
+        (
+            vec!["map", "build", "--dataset", g, "--out", f, "--threads", "0"],
+            "threads",
+        ),
+        (vec!["map", "build", "--dataset", g], "required"),
+    ];
+    for (args, word) in cases {
+        one_line_error(&args, word);
+        assert!(!fresh.exists(), "{args:?} left a map behind");
+    }
+    // Without poses, a map without edges.
+    ok(&cataglyph(&[
+        "map",
+        "build",
+        "--dataset",
+        n,
+        "--out",
+        f,
+        "--edges",
+        "none",
+    ]));
+    let v: serde_json::Value =
+        serde_json::from_slice(&cataglyph(&["map", "info", f, "--json"]).stdout).unwrap();
+    assert_eq!(v["places"], 1);
+    assert_eq!(v["places_with_pose"], 0);
+    assert_eq!(v["edges"], 0);
     std::fs::remove_dir_all(&dir).unwrap();
 }

@@ -40,3 +40,31 @@ pub fn one_line_error(args: &[&str], word: &str) -> String {
     assert!(!err.contains("panicked"), "{args:?}: {err}");
     err
 }
+
+/// Renders a 3 x 3 grid of the square room at 0.5 m (small panoramas, to be
+/// quick; centred: place 1_1 is at 2.0, 1.7) into `dir/grid`.
+pub fn small_room_grid(dir: &std::path::Path) -> PathBuf {
+    let grid = dir.join("grid");
+    let o = cataglyph(&[
+        "render",
+        "grid",
+        "--world",
+        "square-room",
+        "--nx",
+        "3",
+        "--ny",
+        "3",
+        "--spacing",
+        "0.5",
+        "--width",
+        "720",
+        "--rows",
+        "180",
+        "--supersample",
+        "1",
+        "--out",
+        grid.to_str().unwrap(),
+    ]);
+    ok(&o);
+    grid
+}

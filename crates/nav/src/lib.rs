@@ -1,0 +1,33 @@
+//! The navigation loop of Cataglyph: the whole system of the paper.
+//!
+//! The robot localises in its place-signature map (Section 2.3), plans a path
+//! of places through the map's graph, and homes with the Average Landmark
+//! Vector from node to node (Section 2.4), each arrival checked by matching
+//! the place's signature. It runs on the traits of `cataglyph-robot`, so the
+//! same loop drives the Pioneer over P2OS, the protocol simulators over a
+//! pseudo-terminal, and the simulated robot of `cataglyph-sim`.
+//!
+//! - [`source`]: where panoramas come from ([`PanoramaSource`]): a panoramic
+//!   camera, or a pan-tilt sweep ([`sweep`]);
+//! - [`motion`]: turning and driving a distance with velocity commands;
+//! - [`camera`]: how the map's panoramas were taken ([`MapCamera`]);
+//! - [`places`]: the map as the loop uses it ([`NavMap`]);
+//! - [`navigator`]: the loop ([`Navigator`]), its events and report.
+#![deny(missing_docs)]
+
+pub mod camera;
+mod error;
+pub mod motion;
+pub mod navigator;
+pub mod places;
+pub mod source;
+pub mod sweep;
+
+pub use camera::MapCamera;
+pub use error::NavError;
+pub use navigator::{
+    HomingSignal, LegReport, NavConfig, NavEvent, NavFailure, NavReport, Navigator, Robot,
+};
+pub use places::{NavMap, NavPlace};
+pub use source::{Observation, PanoramaSource, PanoramicCamera};
+pub use sweep::SweepSource;

@@ -1,0 +1,678 @@
+//! The loop: localise, plan, and home with ALV from node to node.
+//!
+//! States (see `docs/architecture.md`):
+//! - **Localise**: a panorama with descriptors against every signature. No
+//!   hypothesis: the robot is lost and stops. Otherwise, unless the robot
+//!   clearly stands at the best place, it homes there first and checks the
+//!   match there (the paper's strategy for ambiguous results).
+//! - **Plan**: the shortest path of places to the goal, avoiding the edges
+//!   that failed during this run.
+//! - **Leg**: home to the next place with ALV (Eq. 3, 5), compass-aligned, in
+//!   steps: panorama, home vector, turn, drive. The step halves whenever the
+//!   home vector turns back (the robot passed the place); the homing signal
+//!   says "arrived" when the step falls below the arrival step.
+//! - **Confirm**: the panorama at arrival matched against the place and its
+//!   neighbours: the place itself must win. Another place winning, no match,
+//!   a blocked drive or an exhausted step budget: the edge is blocked, the
+//!   robot localises again and replans.
+//!
+//! Every way out of [`Navigator::navigate`] stops the robot first.
+
+use std::f64::consts::FRAC_PI_2;
+use std::time::Duration;
+
+use cataglyph_core::angle::{angular_difference, wrap_pi};
+use cataglyph_core::Bearing;
+use cataglyph_homing::{ElevationBand, HomingController, HomingFailure, Snapshot, StepKind};
+use cataglyph_robot::traits::{Compass, MobileBase};
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use serde::Serialize;
+use tokio::time::Instant;
+
+use crate::motion::{drive, turn, DriveConfig, DriveOutcome};
+use crate::{NavError, NavMap, Observation, PanoramaSource};
+
+/// What gives a leg its direction and says "arrived".
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum HomingSignal {
+    /// The paper: the ALV home vector (Eq. 5) of the band's features,
+    /// compass-aligned; arrival when the step, halved each time the home
+    /// vector turns back, falls below the arrival step.
+    Alv,
+    /// The direction towards the target place from the essential matrix of
+    /// the panorama against the target's signature (what localisation
+    /// computes anyway); arrival when the median parallax of the matches
+    /// falls below the arrival parallax, i.e. the two panoramas were taken
+    /// at one place. A step without a verified match falls back to the ALV.
+    #[default]
+    Essential,
+}
+
+impl std::str::FromStr for HomingSignal {
+    type Err = String;
+
+    fn from_str(s: &str) -> Result<Self, String> {
+        match s {
+            "alv" => Ok(Self::Alv),
+            "essential" => Ok(Self::Essential),
+            _ => Err(format!("homing signal '{s}': expected alv or essential")),
+        }
+    }
+}
+
+/// Settings of the loop.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct NavConfig {
+    /// What directs the legs and decides arrival.
+    pub signal: HomingSignal,
+    /// With [`HomingSignal::Essential`]: arrived at the goal when the median
+    /// parallax to its signature is below this, radians.
+    pub arrival_parallax: f64,
+    /// The same at a place on the way.
+    pub via_arrival_parallax: f64,
+    /// The nominal homing step, metres.
+    pub step: f64,
+    /// At the goal, the homing signal says "arrived" once the halved step is
+    /// below this, metres.
+    pub arrival_step: f64,
+    /// The same at a place on the way (coarser: the next leg starts there).
+    pub via_arrival_step: f64,
+    /// Which features home (Section 4.2: a band about the horizon homes best).
+    pub band: ElevationBand,
+    /// Empty projections in a row that a leg survives (the paper: five).
+    pub max_empty_in_row: u32,
+    /// Steps after which a leg has failed.
+    pub max_steps_per_leg: u32,
+    /// Global localisations after the first before the robot gives up.
+    pub max_relocalisations: u32,
+    /// The whole navigation's time budget.
+    pub max_duration: Duration,
+    /// Confirm each arrival by matching the place's signature.
+    pub confirm: bool,
+    /// A localisation whose best place is unambiguous and whose median
+    /// parallax is below this (radians) puts the robot at that place without a
+    /// homing leg.
+    pub at_place_parallax: f64,
+    /// How the base drives.
+    pub drive: DriveConfig,
+    /// Seed of the random steps.
+    pub seed: u64,
+}
+
+impl Default for NavConfig {
+    fn default() -> Self {
+        Self {
+            signal: HomingSignal::default(),
+            arrival_parallax: 1f64.to_radians(),
+            via_arrival_parallax: 2.5f64.to_radians(),
+            step: 0.25,
+            arrival_step: 0.07,
+            via_arrival_step: 0.13,
+            band: ElevationBand::AboutHorizon(10f64.to_radians()),
+            max_empty_in_row: 5,
+            max_steps_per_leg: 40,
+            max_relocalisations: 6,
+            max_duration: Duration::from_secs(30 * 60),
+            confirm: true,
+            at_place_parallax: 1.5f64.to_radians(),
+            drive: DriveConfig::default(),
+            seed: 1,
+        }
+    }
+}
+
+impl NavConfig {
+    fn check(&self) -> Result<(), NavError> {
+        let positive = |v: f64| v.is_finite() && v > 0.0;
+        if !(positive(self.step) && positive(self.arrival_step) && positive(self.via_arrival_step))
+        {
+            return Err(NavError::Config(
+                "step and arrival steps must be positive metres".into(),
+            ));
+        }
+        if self.arrival_step >= self.step || self.via_arrival_step >= self.step {
+            return Err(NavError::Config(format!(
+                "arrival steps ({} and {} m) must be below the step ({} m)",
+                self.arrival_step, self.via_arrival_step, self.step
+            )));
+        }
+        if !(positive(self.drive.speed) && positive(self.drive.creep)) {
+            return Err(NavError::Config("speeds must be positive".into()));
+        }
+        Ok(())
+    }
+}
+
+/// What the loop did, event by event (also emitted through `tracing`).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+#[serde(tag = "event", rename_all = "snake_case")]
+pub enum NavEvent {
+    /// A global localisation.
+    Localised {
+        /// The best place.
+        place: String,
+        /// Its verified inliers.
+        inliers: usize,
+        /// Its share of all hypotheses' inliers.
+        probability: f64,
+        /// Whether the second best was close.
+        ambiguous: bool,
+        /// Median parallax, degrees (near 0: the robot stands at the place).
+        parallax_deg: f64,
+        /// Whether a homing leg to the place follows.
+        homing_there: bool,
+    },
+    /// A path to the goal.
+    Planned {
+        /// The places, from where the robot is to the goal.
+        path: Vec<String>,
+        /// Its length (the graph's weights), metres where poses are known.
+        length: f64,
+    },
+    /// A homing step.
+    Step {
+        /// The leg's number, from 0.
+        leg: usize,
+        /// The target place.
+        to: String,
+        /// The step's number in the leg, from 1.
+        step: u32,
+        /// What gave its direction.
+        signal: HomingSignal,
+        /// With the ALV: which of the paper's rules made the step.
+        kind: Option<StepKind>,
+        /// With the essential matrix: the median parallax to the target, degrees.
+        parallax_deg: Option<f64>,
+        /// Its direction in the compass frame, degrees.
+        direction_deg: f64,
+        /// The length driven, metres (odometry).
+        driven_m: f64,
+        /// Features in the band.
+        features: usize,
+        /// Length of the home vector, when one was computed.
+        home_magnitude: Option<f64>,
+    },
+    /// A leg ended.
+    Leg(LegReport),
+    /// The goal's signature confirmed where the robot stands.
+    Reached {
+        /// The goal.
+        goal: String,
+    },
+    /// The loop stopped the robot short of the goal.
+    Stopped {
+        /// Why.
+        reason: String,
+    },
+}
+
+/// One leg: homing from one place (or from where the robot was localised) to
+/// the next.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct LegReport {
+    /// The place the leg began at; `None` for the leg after a localisation.
+    pub from: Option<String>,
+    /// The target.
+    pub to: String,
+    /// Homing steps driven.
+    pub steps: u32,
+    /// Seconds it took.
+    pub seconds: f64,
+    /// Whether the target's signature confirmed the arrival.
+    pub confirmed: bool,
+    /// Why the leg failed, if it did.
+    pub failure: Option<String>,
+}
+
+/// The account of one navigation.
+#[derive(Debug, Clone, PartialEq, Serialize, Default)]
+pub struct NavReport {
+    /// Whether the robot reached the goal (arrival confirmed, or homed to
+    /// without confirmation when confirmation is off).
+    pub reached: bool,
+    /// The goal place.
+    pub goal: String,
+    /// The places the robot homed to, in order (the first: where it was
+    /// localised).
+    pub path: Vec<String>,
+    /// The legs.
+    pub legs: Vec<LegReport>,
+    /// Everything that happened.
+    pub events: Vec<NavEvent>,
+    /// Why the navigation stopped short, if it did.
+    pub failure: Option<String>,
+    /// Seconds the navigation took.
+    pub seconds: f64,
+}
+
+/// A navigation that stopped short: the error, and the report up to there.
+#[derive(Debug)]
+pub struct NavFailure {
+    /// What stopped it.
+    pub error: NavError,
+    /// What happened until then.
+    pub report: Box<NavReport>,
+}
+
+impl std::fmt::Display for NavFailure {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        self.error.fmt(f)
+    }
+}
+
+impl std::error::Error for NavFailure {
+    fn source(&self) -> Option<&(dyn std::error::Error + 'static)> {
+        Some(&self.error)
+    }
+}
+
+/// The robot as the loop sees it.
+pub struct Robot<'a> {
+    /// The base.
+    pub base: &'a dyn MobileBase,
+    /// The compass.
+    pub compass: &'a dyn Compass,
+    /// Where panoramas come from.
+    pub panorama: &'a mut dyn PanoramaSource,
+}
+
+/// Called with every event as it happens (progress lines, traces).
+pub type Observer<'a> = Box<dyn FnMut(&NavEvent) + Send + 'a>;
+
+/// When a leg has arrived.
+#[derive(Debug, Clone, Copy)]
+struct Arrival {
+    /// The halved step below which the robot has arrived, metres.
+    step: f64,
+    /// The parallax below which it has arrived, radians.
+    parallax: f64,
+}
+
+/// How a leg ended, when it did not end in an error.
+enum LegEnd {
+    /// Arrived and confirmed (or confirmation off).
+    Arrived,
+    /// Arrived where another place matched better.
+    Elsewhere(u32),
+    /// No arrival, or no match at arrival: localise again.
+    Failed,
+}
+
+/// The navigation loop over one map.
+pub struct Navigator<'m> {
+    map: &'m NavMap,
+    config: NavConfig,
+}
+
+/// The state of one run.
+struct Run<'r, 'a> {
+    robot: Robot<'a>,
+    observer: Option<Observer<'r>>,
+    report: NavReport,
+    rng: ChaCha8Rng,
+    started: Instant,
+}
+
+impl Run<'_, '_> {
+    fn emit(&mut self, event: NavEvent) {
+        tracing::info!(event = ?event, "navigation");
+        if let Some(o) = self.observer.as_mut() {
+            o(&event);
+        }
+        self.report.events.push(event);
+    }
+}
+
+impl<'m> Navigator<'m> {
+    /// A navigator over `map`.
+    pub fn new(map: &'m NavMap, config: NavConfig) -> Result<Self, NavError> {
+        config.check()?;
+        Ok(Self { map, config })
+    }
+
+    /// Drives `robot` to the place `goal` (an id of the map). Returns the
+    /// report, or the failure with the report up to it; either way the robot
+    /// has been sent STOP.
+    pub async fn navigate<'r>(
+        &self,
+        robot: Robot<'_>,
+        goal: u32,
+        observer: Option<Observer<'r>>,
+    ) -> Result<NavReport, NavFailure> {
+        let mut run = Run {
+            robot,
+            observer,
+            report: NavReport {
+                goal: self.name(goal),
+                ..NavReport::default()
+            },
+            rng: ChaCha8Rng::seed_from_u64(self.config.seed),
+            started: Instant::now(),
+        };
+        let result = self.run(&mut run, goal).await;
+        // Whatever happened, the robot stands still afterwards.
+        let stopped = run.robot.base.stop().await;
+        run.report.seconds = run.started.elapsed().as_secs_f64();
+        let result = result.and_then(|()| stopped.map_err(NavError::from));
+        match result {
+            Ok(()) => {
+                run.report.reached = true;
+                Ok(run.report)
+            }
+            Err(error) => {
+                run.report.failure = Some(error.to_string());
+                run.emit(NavEvent::Stopped {
+                    reason: error.to_string(),
+                });
+                Err(NavFailure {
+                    error,
+                    report: Box::new(run.report),
+                })
+            }
+        }
+    }
+
+    fn name(&self, id: u32) -> String {
+        self.map
+            .place(id)
+            .map_or_else(|| format!("#{id}"), |p| p.name.clone())
+    }
+
+    fn check_time(&self, run: &Run<'_, '_>) -> Result<(), NavError> {
+        if run.started.elapsed() > self.config.max_duration {
+            return Err(NavError::Budget(format!(
+                "the navigation took longer than {:.0} s",
+                self.config.max_duration.as_secs_f64()
+            )));
+        }
+        Ok(())
+    }
+
+    async fn run(&self, run: &mut Run<'_, '_>, goal: u32) -> Result<(), NavError> {
+        if self.map.place(goal).is_none() {
+            return Err(NavError::Map(format!("no place #{goal} in the map")));
+        }
+        let mut planner = self.map.planner().clone();
+        let mut at: Option<u32> = None;
+        let mut localisations = 0u32;
+        loop {
+            self.check_time(run)?;
+            let current = match at {
+                Some(p) => p,
+                None => {
+                    if localisations > self.config.max_relocalisations {
+                        return Err(NavError::Lost(format!(
+                            "{localisations} localisations, and no place where the robot believed it was could be reached and confirmed"
+                        )));
+                    }
+                    localisations += 1;
+                    at = self.localise(run, goal).await?;
+                    continue;
+                }
+            };
+            if current == goal {
+                run.emit(NavEvent::Reached {
+                    goal: self.name(goal),
+                });
+                return Ok(());
+            }
+            let route = planner.plan(current, goal)?;
+            run.emit(NavEvent::Planned {
+                path: route.places.iter().map(|&p| self.name(p)).collect(),
+                length: route.length,
+            });
+            let mut from = current;
+            for &next in &route.places[1..] {
+                self.check_time(run)?;
+                let arrival = self.arrival(next, goal);
+                match self.leg(run, Some(from), next, arrival).await? {
+                    LegEnd::Arrived => {
+                        from = next;
+                        at = Some(next);
+                    }
+                    LegEnd::Elsewhere(p) => {
+                        planner.block(from, next)?;
+                        at = Some(p);
+                        break;
+                    }
+                    LegEnd::Failed => {
+                        planner.block(from, next)?;
+                        at = None;
+                        break;
+                    }
+                }
+            }
+        }
+    }
+
+    fn arrival(&self, place: u32, goal: u32) -> Arrival {
+        if place == goal {
+            Arrival {
+                step: self.config.arrival_step,
+                parallax: self.config.arrival_parallax,
+            }
+        } else {
+            Arrival {
+                step: self.config.via_arrival_step,
+                parallax: self.config.via_arrival_parallax,
+            }
+        }
+    }
+
+    /// Global localisation; then, unless the robot clearly stands at the best
+    /// place, a homing leg there with its check. The place the robot is at,
+    /// or `None` when the check failed (localise again).
+    async fn localise(&self, run: &mut Run<'_, '_>, goal: u32) -> Result<Option<u32>, NavError> {
+        let obs = run.robot.panorama.acquire(true).await?;
+        let loc = self.map.recognizer().localize(&obs.features)?;
+        let Some(best) = loc.best() else {
+            return Err(NavError::Lost(format!(
+                "no place of the map matches the panorama ({} features): the robot is off the map or cannot see",
+                obs.features.len()
+            )));
+        };
+        let (place, parallax) = (best.place, best.parallax);
+        let homing_there = loc.ambiguous || parallax > self.config.at_place_parallax;
+        run.emit(NavEvent::Localised {
+            place: best.name.clone(),
+            inliers: best.inliers,
+            probability: best.probability,
+            ambiguous: loc.ambiguous,
+            parallax_deg: parallax.to_degrees(),
+            homing_there,
+        });
+        if !homing_there {
+            run.report.path.push(self.name(place));
+            return Ok(Some(place));
+        }
+        let arrival = self.arrival(place, goal);
+        Ok(match self.leg(run, None, place, arrival).await? {
+            LegEnd::Arrived => Some(place),
+            LegEnd::Elsewhere(p) => Some(p),
+            LegEnd::Failed => None,
+        })
+    }
+
+    /// Homes to `to` and confirms the arrival.
+    async fn leg(
+        &self,
+        run: &mut Run<'_, '_>,
+        from: Option<u32>,
+        to: u32,
+        arrival: Arrival,
+    ) -> Result<LegEnd, NavError> {
+        let leg = run.report.legs.len();
+        let began = Instant::now();
+        let target = self
+            .map
+            .place(to)
+            .ok_or_else(|| NavError::Map(format!("no place #{to} in the map")))?;
+        let band = self.config.band;
+        let home = Snapshot::new(in_band(&target.bearings, band), target.compass);
+        if home.bearings.is_empty() {
+            return Err(NavError::Map(format!(
+                "place {} has no feature in the homing band",
+                target.name
+            )));
+        }
+        run.report.path.push(target.name.clone());
+        let mut controller = HomingController::new(self.config.max_empty_in_row);
+        let mut step_length = self.config.step;
+        let mut previous: Option<f64> = None;
+        let mut steps = 0u32;
+        // The panorama at arrival, when it was taken with descriptors: the
+        // confirmation needs no other.
+        let mut at_arrival = None;
+        let failure = loop {
+            self.check_time(run)?;
+            if steps >= self.config.max_steps_per_leg {
+                break Some(format!("no arrival in {steps} steps"));
+            }
+            let compass = run
+                .robot
+                .compass
+                .compass_heading()
+                .ok_or_else(|| NavError::Lost("the compass gives no heading".into()))?;
+            let essential = self.config.signal == HomingSignal::Essential;
+            let obs = run.robot.panorama.acquire(essential).await?;
+            let bearings: Vec<Bearing> = obs.features.iter().map(|f| f.bearing).collect();
+            let current = Snapshot::new(in_band(&bearings, band), compass);
+            let verified = if essential {
+                self.map
+                    .recognizer()
+                    .localize_among(&obs.features, &[to])?
+                    .hypotheses
+                    .into_iter()
+                    .next()
+            } else {
+                None
+            };
+            let (direction, length, kind, home_magnitude, parallax) = match &verified {
+                Some(h) => {
+                    // At the place nearly every match is explained without a
+                    // baseline; a few far features seen without parallax are not
+                    // an arrival.
+                    if h.parallax < arrival.parallax && 2 * h.inliers >= h.matches {
+                        at_arrival = Some(obs);
+                        break None;
+                    }
+                    (
+                        wrap_pi(h.direction + compass),
+                        1.0,
+                        None,
+                        None,
+                        Some(h.parallax),
+                    )
+                }
+                None => match controller.step(&current, &home, &mut run.rng) {
+                    Ok(s) => (
+                        s.direction,
+                        s.length,
+                        Some(s.kind),
+                        s.home.map(|h| h.magnitude()),
+                        None,
+                    ),
+                    Err(HomingFailure::EmptyHome) => unreachable!("checked above"),
+                    Err(e @ HomingFailure::EmptyProjections(_)) => break Some(e.to_string()),
+                },
+            };
+            let signal = if verified.is_some() {
+                HomingSignal::Essential
+            } else {
+                HomingSignal::Alv
+            };
+            let directed = matches!(kind, None | Some(StepKind::Home));
+            if directed {
+                // The signal turned back: the robot passed the place.
+                if previous.is_some_and(|p| angular_difference(direction, p) > FRAC_PI_2) {
+                    step_length /= 2.0;
+                }
+                if step_length < arrival.step {
+                    break None;
+                }
+            }
+            turn(
+                run.robot.base,
+                wrap_pi(direction - compass),
+                &self.config.drive,
+            )
+            .await?;
+            let outcome = drive(run.robot.base, step_length * length, &self.config.drive).await?;
+            steps += 1;
+            let driven = match outcome {
+                DriveOutcome::Done(d) | DriveOutcome::Blocked(d) => d,
+            };
+            run.emit(NavEvent::Step {
+                leg,
+                to: target.name.clone(),
+                step: steps,
+                signal,
+                kind,
+                parallax_deg: parallax.map(f64::to_degrees),
+                direction_deg: direction.to_degrees(),
+                driven_m: driven,
+                features: current.bearings.len(),
+                home_magnitude,
+            });
+            if let DriveOutcome::Blocked(d) = outcome {
+                break Some(format!("blocked after {d:.2} m of a step"));
+            }
+            previous = directed.then_some(direction);
+        };
+        let (end, confirmed, failure) = match failure {
+            Some(f) => (LegEnd::Failed, false, Some(f)),
+            None if !self.config.confirm => (LegEnd::Arrived, false, None),
+            None => self.confirm(run, to, at_arrival).await?,
+        };
+        let report = LegReport {
+            from: from.map(|f| self.name(f)),
+            to: target.name.clone(),
+            steps,
+            seconds: began.elapsed().as_secs_f64(),
+            confirmed,
+            failure,
+        };
+        run.report.legs.push(report.clone());
+        run.emit(NavEvent::Leg(report));
+        Ok(end)
+    }
+
+    /// Matches the panorama where the robot stopped against `to` and its
+    /// neighbours.
+    async fn confirm(
+        &self,
+        run: &mut Run<'_, '_>,
+        to: u32,
+        taken: Option<Observation>,
+    ) -> Result<(LegEnd, bool, Option<String>), NavError> {
+        let obs = match taken {
+            Some(o) => o,
+            None => run.robot.panorama.acquire(true).await?,
+        };
+        let mut candidates = vec![to];
+        candidates.extend_from_slice(self.map.neighbours(to));
+        let loc = self
+            .map
+            .recognizer()
+            .localize_among(&obs.features, &candidates)?;
+        Ok(match loc.best() {
+            Some(h) if h.place == to => (LegEnd::Arrived, true, None),
+            Some(h) => (
+                LegEnd::Elsewhere(h.place),
+                false,
+                Some(format!("arrived where {} matches better", h.name)),
+            ),
+            None => (
+                LegEnd::Failed,
+                false,
+                Some("no signature matches where the robot stopped".into()),
+            ),
+        })
+    }
+}
+
+fn in_band(bearings: &[Bearing], band: ElevationBand) -> Vec<Bearing> {
+    band.select(bearings, |b| b).copied().collect()
+}

@@ -1,0 +1,142 @@
+//! The map as the loop uses it: each place's homing snapshot, the recogniser
+//! over all signatures, and the planner over the place graph.
+
+use std::collections::HashMap;
+
+use cataglyph_core::{Bearing, Pose2};
+use cataglyph_localize::vocabulary::{Vocabulary, FORMAT};
+use cataglyph_localize::{PlaceRecognizer, RecognizerConfig};
+use cataglyph_map::Map;
+use cataglyph_planner::Planner;
+
+use crate::NavError;
+
+/// A recogniser over every signature of `map`, shortlisting with the map's
+/// vocabulary when it has one in the format this build reads (another format
+/// is skipped with a warning: every place is then verified).
+pub fn recognizer(map: &Map, config: RecognizerConfig) -> Result<PlaceRecognizer, NavError> {
+    let recognizer = PlaceRecognizer::new(map.signatures(), config)?;
+    match map.vocabulary() {
+        Some(v) if v.format == FORMAT => {
+            Ok(recognizer.with_vocabulary(Vocabulary::from_bytes(&v.data)?)?)
+        }
+        Some(v) => {
+            tracing::warn!(
+                map = %map.path().display(),
+                format = %v.format,
+                "vocabulary format unknown; verifying every place"
+            );
+            Ok(recognizer)
+        }
+        None => Ok(recognizer),
+    }
+}
+
+/// One place of the map, as a homing target.
+#[derive(Debug, Clone, PartialEq)]
+pub struct NavPlace {
+    /// Its id in the map.
+    pub id: u32,
+    /// Its name.
+    pub name: String,
+    /// Where it is, when the map knows (for plots and the simulation's truth).
+    pub pose: Option<Pose2>,
+    /// The compass heading its panorama was taken at, radians.
+    pub compass: f64,
+    /// Its features' bearings (the ALV snapshot before band selection).
+    pub bearings: Vec<Bearing>,
+}
+
+/// A map ready to navigate: places, recogniser, planner.
+pub struct NavMap {
+    places: Vec<NavPlace>,
+    index: HashMap<u32, usize>,
+    neighbours: HashMap<u32, Vec<u32>>,
+    recognizer: PlaceRecognizer,
+    planner: Planner,
+}
+
+impl NavMap {
+    /// The navigable form of `map`, localising with `config` (and the map's
+    /// vocabulary, when it has one). Every place needs a compass heading: ALV
+    /// homing aligns the snapshots by it.
+    pub fn new(map: &Map, config: RecognizerConfig) -> Result<Self, NavError> {
+        let mut places = Vec::with_capacity(map.places().len());
+        for p in map.places() {
+            let compass = p.compass.ok_or_else(|| {
+                NavError::Map(format!(
+                    "place {} ({}) has no compass heading; ALV homing aligns every snapshot by the heading it was taken at",
+                    p.id, p.name
+                ))
+            })?;
+            places.push(NavPlace {
+                id: p.id,
+                name: p.name.clone(),
+                pose: p.pose,
+                compass,
+                bearings: p.features.iter().map(|f| f.bearing).collect(),
+            });
+        }
+        let recognizer = recognizer(map, config)?;
+        let planner = Planner::new(
+            map.places().iter().map(|p| (p.id, p.name.clone(), p.pose)),
+            map.edges().iter().map(|e| (e.a, e.b, e.weight)),
+        )?;
+        let index = places.iter().enumerate().map(|(i, p)| (p.id, i)).collect();
+        let mut neighbours: HashMap<u32, Vec<u32>> = HashMap::new();
+        for e in map.edges() {
+            neighbours.entry(e.a).or_default().push(e.b);
+            neighbours.entry(e.b).or_default().push(e.a);
+        }
+        Ok(Self {
+            places,
+            index,
+            neighbours,
+            recognizer,
+            planner,
+        })
+    }
+
+    /// Every place, in the map's order.
+    pub fn places(&self) -> &[NavPlace] {
+        &self.places
+    }
+
+    /// The place with this id.
+    pub fn place(&self, id: u32) -> Option<&NavPlace> {
+        self.index.get(&id).map(|&i| &self.places[i])
+    }
+
+    /// The place with this name.
+    pub fn place_named(&self, name: &str) -> Option<&NavPlace> {
+        self.places.iter().find(|p| p.name == name)
+    }
+
+    /// A place given as its name or as `#ID`; a clear error otherwise.
+    pub fn resolve(&self, spec: &str) -> Result<&NavPlace, NavError> {
+        let found = match spec.strip_prefix('#') {
+            Some(id) => id.parse().ok().and_then(|id| self.place(id)),
+            None => self.place_named(spec),
+        };
+        found.ok_or_else(|| {
+            NavError::Map(format!(
+                "no place '{spec}' in the map (give a place name, or #ID; `cataglyph map info` lists them)"
+            ))
+        })
+    }
+
+    /// The recogniser over every signature.
+    pub fn recognizer(&self) -> &PlaceRecognizer {
+        &self.recognizer
+    }
+
+    /// The planner over the place graph.
+    pub fn planner(&self) -> &Planner {
+        &self.planner
+    }
+
+    /// The places joined to `id` by an edge.
+    pub fn neighbours(&self, id: u32) -> &[u32] {
+        self.neighbours.get(&id).map_or(&[], Vec::as_slice)
+    }
+}

@@ -1,0 +1,92 @@
+//! A panorama from a pan-tilt sweep (the simulated PTU-46 and pinhole camera,
+//! stitched by the panorama crate) carries the bearings a panoramic camera
+//! sees: its features localise against signatures taken by the other camera.
+
+use std::sync::Arc;
+
+use cataglyph_core::angle::angular_difference;
+use cataglyph_core::{Pose2, Signature};
+use cataglyph_features::{DetectorKind, Extractor};
+use cataglyph_localize::{PlaceRecognizer, RecognizerConfig};
+use cataglyph_nav::{PanoramaSource, PanoramicCamera, SweepSource};
+use cataglyph_panorama::Pinhole;
+use cataglyph_robot::acquisition::SweepPlan;
+use cataglyph_robot::tokio;
+use cataglyph_robot::traits::MobileBase;
+use cataglyph_sim::render::{presets, Intrinsics, Scene, TextureSearch};
+use cataglyph_sim::robot::{
+    PanTiltCameraConfig, PanoramaCameraConfig, PoseSource, SimPanTilt, SimPanoramaCamera, SimRobot,
+    SimRobotConfig,
+};
+
+#[test]
+fn a_sweep_localises_against_panoramic_signatures() {
+    let world = presets::load("robot-lab").unwrap();
+    let scene = Arc::new(Scene::new(&world, &TextureSearch::standard(None)).unwrap());
+    let extractor = Extractor::new(DetectorKind::Mser);
+    let rt = tokio::runtime::Runtime::new().unwrap();
+    // Signatures from the panoramic camera at three places.
+    let places = [(6.5, 3.0), (7.5, 3.0), (7.0, 4.0)];
+    let signatures: Vec<Signature> = places
+        .iter()
+        .enumerate()
+        .map(|(i, &(x, y))| {
+            let truth: PoseSource = Arc::new(move || Pose2::new(x, y, 0.0));
+            let config = PanoramaCameraConfig::default();
+            let geometry = config.geometry().unwrap();
+            let cam = SimPanoramaCamera::new(scene.clone(), truth, config).unwrap();
+            let mut source = PanoramicCamera::new(Box::new(cam), geometry, extractor);
+            let obs = rt.block_on(source.acquire(true)).unwrap();
+            Signature::new(i as u32, format!("p{i}"), obs.features)
+        })
+        .collect();
+    let recognizer = PlaceRecognizer::new(&signatures, RecognizerConfig::default()).unwrap();
+    // The robot at the second place, turned, sweeps its pan-tilt camera.
+    let heading = 0.6;
+    let robot = SimRobot::new(
+        &world,
+        Pose2::new(7.5, 3.0, heading),
+        SimRobotConfig::default(),
+    )
+    .unwrap();
+    let intrinsics = Intrinsics::from_hfov(640, 480, 60f64.to_radians());
+    let (ptu, cam) = SimPanTilt::with_camera(
+        scene.clone(),
+        robot.truth_source(),
+        PanTiltCameraConfig {
+            intrinsics,
+            ..PanTiltCameraConfig::default()
+        },
+    )
+    .unwrap();
+    let base: Arc<dyn MobileBase> = Arc::new(robot.clone());
+    let pinhole = Pinhole::new(640, 480, intrinsics.fx).unwrap();
+    let mut sweep = SweepSource::new(
+        Box::new(ptu),
+        Box::new(cam),
+        Some(base),
+        SweepPlan {
+            views: 12,
+            settle: std::time::Duration::ZERO,
+            ..SweepPlan::default()
+        },
+        pinhole,
+        extractor,
+    );
+    let obs = rt.block_on(sweep.acquire(true)).unwrap();
+    let loc = recognizer.localize(&obs.features).unwrap();
+    let best = loc.best().unwrap();
+    println!(
+        "{} features from the sweep; best {} with {} inliers, heading {:.1} degrees",
+        obs.features.len(),
+        best.name,
+        best.inliers,
+        best.heading.to_degrees()
+    );
+    assert_eq!(best.name, "p1");
+    // The place's panorama faced 0, the robot 0.6 rad: the visual compass
+    // says so (the sweep's bearings are in the robot's frame).
+    assert!(angular_difference(best.heading, -heading).to_degrees() < 3.0);
+    // The robot is back at its heading after the sweep.
+    assert!(angular_difference(robot.truth().heading, heading) < 0.05);
+}

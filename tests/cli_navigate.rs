@@ -1,0 +1,155 @@
+//! `cataglyph navigate` end to end: the summary, the trace and the plot, bad
+//! input as one error line, and Ctrl-C stopping the robot.
+
+mod common;
+
+use std::io::{BufRead, BufReader};
+use std::process::{Command, Stdio};
+
+use common::{cataglyph, ok, one_line_error, temp};
+
+const MAP: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/maps/robot-lab.sqlite");
+
+#[test]
+fn a_short_navigation_prints_its_summary_trace_and_plot() {
+    let dir = temp("navigate");
+    let (trace, plot) = (dir.join("trace.json"), dir.join("nav.svg"));
+    let out = cataglyph(&[
+        "navigate",
+        "--map",
+        MAP,
+        "--goal",
+        "1_2",
+        "--start",
+        "6.3,2.05,120",
+        "--json",
+        "--trace",
+        trace.to_str().unwrap(),
+        "--plot",
+        plot.to_str().unwrap(),
+    ]);
+    ok(&out);
+    let summary: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(summary["reached"], true, "{summary}");
+    let d = summary["final_distance_m"].as_f64().unwrap();
+    assert!(d < 0.3, "{d}");
+    let path: Vec<&str> = summary["path"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|p| p.as_str().unwrap())
+        .collect();
+    assert_eq!(path.first(), Some(&"0_1"));
+    assert_eq!(path.last(), Some(&"1_2"));
+    for leg in summary["legs"].as_array().unwrap() {
+        for key in ["from", "to", "steps", "seconds", "confirmed"] {
+            assert!(leg.get(key).is_some(), "{leg}");
+        }
+    }
+    let trace: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&trace).unwrap()).unwrap();
+    assert!(trace["trajectory"].as_array().unwrap().len() > 10);
+    assert!(trace["events"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .any(|e| e["event"] == "reached"));
+    let svg = std::fs::read_to_string(&plot).unwrap();
+    assert!(svg.starts_with("<svg") && svg.contains("1_2"));
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn bad_input_is_one_error_line() {
+    one_line_error(&["navigate", "--map", MAP, "--goal", "9_9"], "9_9");
+    one_line_error(
+        &[
+            "navigate", "--map", MAP, "--goal", "1_2", "--robot", "roomba",
+        ],
+        "--robot",
+    );
+    one_line_error(
+        &["navigate", "--map", MAP, "--goal", "1_2", "--start", "1,2"],
+        "X,Y,HEADING",
+    );
+    one_line_error(
+        &["navigate", "--map", "no/such.sqlite", "--goal", "1_2"],
+        "no/such.sqlite",
+    );
+    one_line_error(
+        &[
+            "navigate", "--map", MAP, "--goal", "1_2", "--homing", "magic",
+        ],
+        "magic",
+    );
+    // Inside a desk: the simulated robot refuses the start.
+    one_line_error(
+        &[
+            "navigate",
+            "--map",
+            MAP,
+            "--goal",
+            "1_2",
+            "--start",
+            "1.0,1.5,0",
+        ],
+        "start",
+    );
+    // The robot needs its pan-tilt unit and camera.
+    one_line_error(
+        &[
+            "navigate",
+            "--map",
+            MAP,
+            "--goal",
+            "1_2",
+            "--robot",
+            "p2os:/dev/null",
+        ],
+        "--ptu",
+    );
+}
+
+/// Ctrl-C during a navigation through the P2OS driver: the robot is sent STOP
+/// and the simulator behind the pseudo-terminal comes to rest.
+#[test]
+fn ctrl_c_stops_the_robot() {
+    let mut child = Command::new(env!("CARGO_BIN_EXE_cataglyph"))
+        .args([
+            "navigate",
+            "--map",
+            MAP,
+            "--goal",
+            "3_8",
+            "--start",
+            "6.3,1.05,0",
+            "--robot",
+            "sim-p2os",
+        ])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    // Wait until the robot is under way: the first leg has ended.
+    let stdout = child.stdout.take().unwrap();
+    let mut lines = BufReader::new(stdout).lines();
+    let leg = lines
+        .by_ref()
+        .map_while(Result::ok)
+        .find(|l| l.starts_with("leg "));
+    assert!(leg.is_some(), "no leg before the output ended");
+    nix::sys::signal::kill(
+        nix::unistd::Pid::from_raw(child.id() as i32),
+        nix::sys::signal::Signal::SIGINT,
+    )
+    .unwrap();
+    let out = child.wait_with_output().unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success());
+    assert!(
+        err.contains("interrupted: the robot was sent STOP"),
+        "{err}"
+    );
+    assert!(err.contains("pioneer simulator: at rest"), "{err}");
+    assert!(!err.contains("panicked"), "{err}");
+}

@@ -1,0 +1,315 @@
+//! The navigation loop end to end on the bundled robot-lab map: the simulated
+//! Pioneer in the rendered lab, ten seeded start/goal pairs; the same loop
+//! through the P2OS driver and the Pioneer simulator over a pseudo-terminal;
+//! and a robot that cannot see or starts off the map, which must stop.
+//!
+//! The figures of docs/evaluation.md come from
+//! `cargo test --release --test navigation -- --nocapture --test-threads 1`.
+
+use std::path::PathBuf;
+use std::sync::Arc;
+
+use cataglyph_core::Pose2;
+use cataglyph_localize::RecognizerConfig;
+use cataglyph_map::Map;
+use cataglyph_nav::{
+    HomingSignal, MapCamera, NavConfig, NavError, NavFailure, NavMap, NavReport, Navigator,
+    PanoramicCamera, Robot,
+};
+use cataglyph_robot::sim_link::spawn_pty;
+use cataglyph_robot::sim_pioneer::{PioneerSim, PioneerSimConfig};
+use cataglyph_robot::{P2osConfig, P2osRobot};
+use cataglyph_sim::render::{presets, Scene, TextureSearch, World};
+use cataglyph_sim::robot::{
+    PanoramaCameraConfig, PoseSource, SimPanoramaCamera, SimRobot, SimRobotConfig,
+};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+
+/// The bundled map of the robot lab and what goes with it.
+struct Lab {
+    nav: NavMap,
+    camera: MapCamera,
+    world: World,
+    scene: Arc<Scene>,
+}
+
+fn lab() -> Lab {
+    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("maps/robot-lab.sqlite");
+    let map = Map::open(&path).expect("the bundled map maps/robot-lab.sqlite");
+    let camera = MapCamera::of(map.provenance()).unwrap();
+    let nav = NavMap::new(&map, RecognizerConfig::default()).unwrap();
+    let world = presets::load("robot-lab").unwrap();
+    let scene = Arc::new(Scene::new(&world, &TextureSearch::standard(None)).unwrap());
+    Lab {
+        nav,
+        camera,
+        world,
+        scene,
+    }
+}
+
+impl Lab {
+    /// The simulated panoramic camera of the map's geometry on `truth`.
+    fn camera(&self, truth: PoseSource) -> PanoramicCamera {
+        let config = PanoramaCameraConfig::default();
+        let geometry = config.geometry().unwrap();
+        assert_eq!(
+            Some(&geometry),
+            self.camera.geometry.as_ref(),
+            "the map's panoramas are the simulated camera's"
+        );
+        let cam = SimPanoramaCamera::new(self.scene.clone(), truth, config).unwrap();
+        PanoramicCamera::new(Box::new(cam), geometry, self.camera.extractor)
+    }
+
+    fn pose(&self, name: &str) -> Pose2 {
+        self.nav.place_named(name).unwrap().pose.unwrap()
+    }
+
+    /// Edges on the shortest path between two places.
+    fn hops(&self, a: u32, b: u32) -> usize {
+        self.nav.planner().plan(a, b).unwrap().places.len() - 1
+    }
+}
+
+fn runtime() -> tokio::runtime::Runtime {
+    tokio::runtime::Builder::new_multi_thread()
+        .worker_threads(2)
+        .enable_all()
+        .build()
+        .unwrap()
+}
+
+/// The loop with `config` on the simulated robot and a camera.
+fn navigate(
+    lab: &Lab,
+    config: NavConfig,
+    robot: &SimRobot,
+    camera: &mut PanoramicCamera,
+    goal: u32,
+) -> Result<NavReport, NavFailure> {
+    let navigator = Navigator::new(&lab.nav, config).unwrap();
+    runtime().block_on(navigator.navigate(
+        Robot {
+            base: robot,
+            compass: robot,
+            panorama: camera,
+        },
+        goal,
+        None,
+    ))
+}
+
+/// One simulated navigation; the report (or the failure's) and the robot.
+fn simulate(
+    lab: &Lab,
+    start: Pose2,
+    goal: u32,
+    config: NavConfig,
+    seed: u64,
+) -> (Result<NavReport, NavError>, NavReport, SimRobot) {
+    let robot = SimRobot::new(
+        &lab.world,
+        start,
+        SimRobotConfig {
+            seed,
+            ..SimRobotConfig::default()
+        },
+    )
+    .unwrap();
+    let mut camera = lab.camera(robot.truth_source());
+    let result = navigate(lab, config, &robot, &mut camera, goal);
+    let (result, report) = match result {
+        Ok(r) => (Ok(r.clone()), r),
+        Err(f) => (Err(f.error), *f.report),
+    };
+    (result, report, robot)
+}
+
+fn length(trajectory: &[Pose2]) -> f64 {
+    trajectory
+        .windows(2)
+        .map(|w| (w[1].x - w[0].x).hypot(w[1].y - w[0].y))
+        .sum()
+}
+
+/// Ten seeded pairs: start near a random place (within 0.15 m, any heading),
+/// goal at least four edges away.
+fn pairs(lab: &Lab, n: usize) -> Vec<(Pose2, u32, u32)> {
+    let mut rng = ChaCha8Rng::seed_from_u64(2026);
+    let places = lab.nav.places();
+    let mut out = Vec::new();
+    while out.len() < n {
+        let a = &places[rng.gen_range(0..places.len())];
+        let b = &places[rng.gen_range(0..places.len())];
+        if lab.hops(a.id, b.id) < 4 {
+            continue;
+        }
+        let p = a.pose.unwrap();
+        let (r, t) = (
+            rng.gen_range(0.0..0.15),
+            rng.gen_range(0.0..std::f64::consts::TAU),
+        );
+        let start = Pose2::new(
+            p.x + r * t.cos(),
+            p.y + r * t.sin(),
+            rng.gen_range(-std::f64::consts::PI..std::f64::consts::PI),
+        );
+        out.push((start, a.id, b.id));
+    }
+    out
+}
+
+fn evaluate(signal: HomingSignal) -> usize {
+    let lab = lab();
+    let config = NavConfig {
+        signal,
+        ..NavConfig::default()
+    };
+    let mut reached = 0;
+    let (mut ratios, mut legs, mut steps) = (Vec::new(), 0usize, 0u32);
+    for (i, (start, from, goal)) in pairs(&lab, 10).into_iter().enumerate() {
+        let (result, report, robot) = simulate(&lab, start, goal, config, i as u64);
+        let g = lab.nav.place(goal).unwrap();
+        let end = robot.truth();
+        let gp = g.pose.unwrap();
+        let distance = (end.x - gp.x).hypot(end.y - gp.y);
+        let driven = length(&robot.trajectory());
+        let shortest = lab.nav.planner().plan(from, goal).unwrap().length;
+        let ok = distance <= 0.3;
+        reached += usize::from(ok);
+        ratios.push(driven / shortest);
+        legs += report.legs.len();
+        steps += report.legs.iter().map(|l| l.steps).sum::<u32>();
+        println!(
+            "{signal:?} run {i}: {} -> {} ({} edges): {} at {distance:.3} m from the goal, driven {driven:.2} m / shortest {shortest:.2} m, {} legs, {} steps{}",
+            lab.nav.place(from).unwrap().name,
+            g.name,
+            lab.hops(from, goal),
+            if ok { "reached" } else { "MISSED" },
+            report.legs.len(),
+            report.legs.iter().map(|l| l.steps).sum::<u32>(),
+            result.err().map(|e| format!(" ({e})")).unwrap_or_default(),
+        );
+    }
+    ratios.sort_by(f64::total_cmp);
+    println!(
+        "{signal:?}: {reached}/10 within 0.3 m; path length ratio (driven / shortest path of the graph) median {:.2}, max {:.2}; {:.1} steps per leg",
+        ratios[ratios.len() / 2],
+        ratios[ratios.len() - 1],
+        f64::from(steps) / legs.max(1) as f64
+    );
+    reached
+}
+
+#[test]
+fn ten_random_navigations_in_the_robot_lab() {
+    let reached = evaluate(HomingSignal::Essential);
+    assert!(reached >= 9, "{reached} of 10 within 0.3 m of the goal");
+}
+
+/// The paper's homing alone on the same pairs: measured, not required (the
+/// lab's walls bend the ALV's field; see docs/evaluation.md).
+#[test]
+#[ignore = "a measurement for docs/evaluation.md; run with --ignored"]
+fn ten_random_navigations_with_the_alv_alone() {
+    evaluate(HomingSignal::Alv);
+}
+
+#[test]
+fn through_the_p2os_driver_over_a_pseudo_terminal() {
+    let lab = lab();
+    let (start, goal) = (lab.pose("0_2"), lab.nav.place_named("2_3").unwrap().id);
+    let sim = PioneerSim::new(PioneerSimConfig {
+        start: Pose2::new(start.x + 0.05, start.y - 0.05, 0.4),
+        ..PioneerSimConfig::default()
+    })
+    .unwrap();
+    let rt = runtime();
+    let handle = {
+        let _inside = rt.enter();
+        Arc::new(spawn_pty(sim, 7).unwrap())
+    };
+    let h = handle.clone();
+    let truth: PoseSource = Arc::new(move || h.with(|s| s.truth()));
+    let mut camera = lab.camera(truth.clone());
+    let navigator = Navigator::new(&lab.nav, NavConfig::default()).unwrap();
+    let report = rt.block_on(async {
+        let robot = P2osRobot::connect(handle.address(), P2osConfig::default())
+            .await
+            .unwrap();
+        let r = navigator
+            .navigate(
+                Robot {
+                    base: &robot,
+                    compass: &robot,
+                    panorama: &mut camera,
+                },
+                goal,
+                None,
+            )
+            .await;
+        robot.shutdown().await.unwrap();
+        r
+    });
+    let end = truth();
+    let g = lab.pose("2_3");
+    let distance = (end.x - g.x).hypot(end.y - g.y);
+    let report = report.unwrap_or_else(|f| panic!("{}: {:?}", f.error, f.report.legs));
+    println!(
+        "over the pty: {:?}, {distance:.3} m from the goal",
+        report.path
+    );
+    assert!(report.reached && distance <= 0.3, "{distance:.3} m");
+    // The bytes: the simulator decoded commands and comes to rest (it
+    // decelerates as the real robot does).
+    let at_rest = (0..60).any(|_| {
+        std::thread::sleep(std::time::Duration::from_millis(50));
+        let (v, w) = handle.with(|s| s.velocity());
+        v.abs() < 1e-9 && w.abs() < 1e-9
+    });
+    assert!(at_rest, "left moving: {:?}", handle.with(|s| s.velocity()));
+    assert!(handle.with(|s| s.commands()).0 > 10);
+    handle.stop();
+}
+
+#[test]
+fn a_blind_robot_stops_without_driving() {
+    let lab = lab();
+    let robot = SimRobot::new(&lab.world, lab.pose("1_3"), SimRobotConfig::default()).unwrap();
+    let config = PanoramaCameraConfig {
+        black_frames: true,
+        ..PanoramaCameraConfig::default()
+    };
+    let geometry = config.geometry().unwrap();
+    let cam = SimPanoramaCamera::new(lab.scene.clone(), robot.truth_source(), config).unwrap();
+    let mut source = PanoramicCamera::new(Box::new(cam), geometry, lab.camera.extractor);
+    let goal = lab.nav.place_named("3_8").unwrap().id;
+    let failure = navigate(&lab, NavConfig::default(), &robot, &mut source, goal).unwrap_err();
+    assert!(
+        matches!(failure.error, NavError::Blind(_)),
+        "{}",
+        failure.error
+    );
+    assert!(robot.is_stopped() && robot.stops() >= 1);
+    assert_eq!(length(&robot.trajectory()), 0.0, "it drove blind");
+    assert!(!failure.report.reached && failure.report.failure.is_some());
+}
+
+#[test]
+fn a_robot_off_the_map_stops() {
+    let lab = lab();
+    // The other half of the lab, behind the desks: no place of the map is
+    // near, and what the robot sees matches no signature well enough to home.
+    let start = Pose2::new(2.4, 6.6, 1.0);
+    let goal = lab.nav.place_named("3_8").unwrap().id;
+    let (result, report, robot) = simulate(&lab, start, goal, NavConfig::default(), 3);
+    println!("off the map: {result:?} after {} legs", report.legs.len());
+    let e = result.unwrap_err();
+    assert!(matches!(e, NavError::Lost(_)), "{e}");
+    assert!(robot.is_stopped() && !report.reached);
+    // It tried to reach the places it believed near, and stayed near its start.
+    let end = robot.truth();
+    assert!((end.x - start.x).hypot(end.y - start.y) < 1.5);
+}
