@@ -71,6 +71,16 @@ enum Command {
 }
 
 fn main() -> ExitCode {
+    // Structured events (the navigation loop's, the drivers') on stderr,
+    // selected by RUST_LOG (for example RUST_LOG=cataglyph_nav=info); off
+    // otherwise: errors reach the user as the one line below.
+    tracing_subscriber::fmt()
+        .with_env_filter(
+            tracing_subscriber::EnvFilter::try_from_default_env()
+                .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("off")),
+        )
+        .with_writer(std::io::stderr)
+        .init();
     let cli = match Cli::try_parse() {
         Ok(cli) => cli,
         Err(e) => {

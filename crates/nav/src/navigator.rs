@@ -138,6 +138,14 @@ impl NavConfig {
                 self.arrival_step, self.via_arrival_step, self.step
             )));
         }
+        if !(positive(self.arrival_parallax)
+            && positive(self.via_arrival_parallax)
+            && positive(self.at_place_parallax))
+        {
+            return Err(NavError::Config(
+                "arrival and at-place parallaxes must be positive radians".into(),
+            ));
+        }
         if !(positive(self.drive.speed) && positive(self.drive.creep)) {
             return Err(NavError::Config("speeds must be positive".into()));
         }
@@ -574,7 +582,12 @@ impl<'m> Navigator<'m> {
                         s.home.map(|h| h.magnitude()),
                         None,
                     ),
-                    Err(HomingFailure::EmptyHome) => unreachable!("checked above"),
+                    Err(HomingFailure::EmptyHome) => {
+                        return Err(NavError::Map(format!(
+                            "place {} has no feature to home to",
+                            target.name
+                        )))
+                    }
                     Err(e @ HomingFailure::EmptyProjections(_)) => break Some(e.to_string()),
                 },
             };
@@ -675,4 +688,46 @@ impl<'m> Navigator<'m> {
 
 fn in_band(bearings: &[Bearing], band: ElevationBand) -> Vec<Bearing> {
     band.select(bearings, |b| b).copied().collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn settings_that_cannot_work_are_refused() {
+        assert!(NavConfig::default().check().is_ok());
+        let bad = [
+            NavConfig {
+                step: 0.0,
+                ..NavConfig::default()
+            },
+            NavConfig {
+                arrival_step: 0.3,
+                ..NavConfig::default()
+            },
+            NavConfig {
+                arrival_parallax: f64::NAN,
+                ..NavConfig::default()
+            },
+            NavConfig {
+                drive: DriveConfig {
+                    speed: -0.1,
+                    ..DriveConfig::default()
+                },
+                ..NavConfig::default()
+            },
+        ];
+        for c in bad {
+            let e = c.check().unwrap_err();
+            assert!(matches!(e, NavError::Config(_)), "{e}");
+        }
+    }
+
+    #[test]
+    fn homing_signals_parse() {
+        assert_eq!("alv".parse(), Ok(HomingSignal::Alv));
+        assert_eq!("essential".parse(), Ok(HomingSignal::Essential));
+        assert!("compass".parse::<HomingSignal>().is_err());
+    }
 }

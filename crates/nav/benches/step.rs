@@ -1,0 +1,71 @@
+//! What one homing step of the loop costs on the bundled robot-lab map: the
+//! rendered panorama, its features with and without descriptors, the
+//! essential-matrix check against one place, and a global localisation.
+//!
+//! ```sh
+//! cargo bench -p cataglyph-nav --bench step
+//! ```
+use std::path::PathBuf;
+use std::sync::Arc;
+
+use cataglyph_core::Pose2;
+use cataglyph_features::Extractor;
+use cataglyph_localize::RecognizerConfig;
+use cataglyph_map::Map;
+use cataglyph_nav::source::frame_to_gray;
+use cataglyph_nav::{MapCamera, NavMap};
+use cataglyph_robot::tokio;
+use cataglyph_robot::traits::Camera;
+use cataglyph_sim::render::{presets, Scene, TextureSearch};
+use cataglyph_sim::robot::{PanoramaCameraConfig, PoseSource, SimPanoramaCamera};
+use criterion::{criterion_group, criterion_main, Criterion};
+
+fn step(c: &mut Criterion) {
+    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../maps/robot-lab.sqlite");
+    let map = Map::open(&path).expect("the bundled map");
+    let camera = MapCamera::of(map.provenance()).unwrap();
+    let nav = NavMap::new(&map, RecognizerConfig::default()).unwrap();
+    let geometry = camera.geometry.clone().unwrap();
+    let world = presets::load("robot-lab").unwrap();
+    let scene = Arc::new(Scene::new(&world, &TextureSearch::standard(None)).unwrap());
+    // Between places 1_2 and 1_3, turned.
+    let truth: PoseSource = Arc::new(|| Pose2::new(7.3, 3.4, 0.5));
+    let mut cam = SimPanoramaCamera::new(scene, truth, PanoramaCameraConfig::default()).unwrap();
+    let rt = tokio::runtime::Builder::new_current_thread()
+        .build()
+        .unwrap();
+    let frame = rt.block_on(cam.capture()).unwrap();
+    let image = frame_to_gray(&frame).unwrap();
+    let bare = Extractor {
+        descriptors: false,
+        ..camera.extractor
+    };
+    let features = camera.extractor.features(&image, &geometry).unwrap();
+    let target = nav.place_named("1_3").unwrap().id;
+
+    let mut g = c.benchmark_group("homing step");
+    g.sample_size(10);
+    g.bench_function("render the panorama (1440 x 360, 2 x 2 rays)", |b| {
+        b.iter(|| rt.block_on(cam.capture()).unwrap())
+    });
+    g.bench_function("MSER regions to bearings", |b| {
+        b.iter(|| bare.features(&image, &geometry).unwrap())
+    });
+    g.bench_function("MSER with SIFT descriptors", |b| {
+        b.iter(|| camera.extractor.features(&image, &geometry).unwrap())
+    });
+    g.bench_function("verify against the next place", |b| {
+        b.iter(|| {
+            nav.recognizer()
+                .localize_among(&features, &[target])
+                .unwrap()
+        })
+    });
+    g.bench_function("localise among all 36 places", |b| {
+        b.iter(|| nav.recognizer().localize(&features).unwrap())
+    });
+    g.finish();
+}
+
+criterion_group!(benches, step);
+criterion_main!(benches);
