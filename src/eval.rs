@@ -9,6 +9,7 @@ use cataglyph_core::Feature;
 use cataglyph_features::homing::{dataset_features, evaluate, HomingEvaluation};
 use cataglyph_features::{DetectorKind, Extractor};
 use cataglyph_homing::ElevationBand;
+use cataglyph_sim::plot::floor_chart;
 use clap::{Args, Subcommand};
 use indicatif::{ProgressBar, ProgressStyle};
 use plotters::prelude::*;
@@ -219,21 +220,13 @@ fn plot_home_vectors(
     let root = SVGBackend::new(path, ((w * scale) as u32 + 60, (h * scale) as u32 + 80))
         .into_drawing_area();
     root.fill(&WHITE)?;
-    let mut chart = ChartBuilder::on(&root)
-        .margin(10)
-        .caption(
-            format!("{title}: home vectors towards {}", ds.entries[home].name()),
-            ("sans-serif", 16),
-        )
-        .x_label_area_size(30)
-        .y_label_area_size(40)
-        .build_cartesian_2d(min_x - pad..max_x + pad, min_y - pad..max_y + pad)?;
-    chart
-        .configure_mesh()
-        .x_desc("x [m]")
-        .y_desc("y [m]")
-        .disable_mesh()
-        .draw()?;
+    let caption = format!("{title}: home vectors towards {}", ds.entries[home].name());
+    let mut chart = floor_chart(
+        &root,
+        &caption,
+        min_x - pad..max_x + pad,
+        min_y - pad..max_y + pad,
+    )?;
     for t in eval.tasks.iter().filter(|t| t.to == home) {
         let (x, y) = pts[t.from];
         if let Some(d) = t.computed {

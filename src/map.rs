@@ -269,24 +269,6 @@ fn dedup(args: &BuildArgs) -> Option<Duplicates> {
 
 /// The located features less every later duplicate of an earlier one
 /// ([`Duplicates::distinct`]), regions kept with their features.
-fn distinct(located: Vec<(Region, Feature)>, d: &Duplicates) -> Vec<(Region, Feature)> {
-    let features: Vec<Feature> = located.iter().map(|(_, f)| f.clone()).collect();
-    let kept = d.distinct(&features);
-    // `kept` is a subsequence of `features`, in order.
-    let mut next = kept.iter().peekable();
-    located
-        .into_iter()
-        .filter(|(_, f)| {
-            let hit = next.peek().is_some_and(|k| *k == f);
-            if hit {
-                next.next();
-            }
-            hit
-        })
-        .collect()
-}
-
-/// Runs `f` on a pool of `threads` workers (the global pool when `None`).
 /// A progress bar on standard error when it is a terminal, hidden otherwise.
 fn progress(len: usize, what: &str) -> ProgressBar {
     let target = if std::io::stderr().is_terminal() {
@@ -395,7 +377,11 @@ fn fill(
                     .with_context(|| path.display().to_string())?;
                 bar.inc(1);
                 let located = match duplicates {
-                    Some(d) => distinct(located, &d),
+                    Some(d) => {
+                        let kept = d.kept(&located, |(_, f)| f);
+                        let mut located = located.into_iter().map(Some).collect::<Vec<_>>();
+                        kept.into_iter().filter_map(|i| located[i].take()).collect()
+                    }
                     None => located,
                 };
                 Ok(strongest(

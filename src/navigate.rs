@@ -22,7 +22,7 @@ use cataglyph_robot::acquisition::SweepPlan;
 use cataglyph_robot::camera::{CameraConfig, CameraSource, OpenCvCamera};
 use cataglyph_robot::sim_link::spawn_pty;
 use cataglyph_robot::sim_pioneer::{PioneerSim, PioneerSimConfig};
-use cataglyph_robot::traits::{Camera, MobileBase};
+use cataglyph_robot::traits::{Camera, Compass, MobileBase};
 use cataglyph_robot::{P2osConfig, P2osRobot, Ptu46, PtuConfig};
 use cataglyph_sim::plot::{navigation_svg, NavigationPlot};
 use cataglyph_sim::render::World;
@@ -305,13 +305,14 @@ fn sim_world(name: Option<String>, camera: &MapCamera) -> Result<(World, Option<
     load_world(&name)
 }
 
-/// The simulated panoramic camera that takes the map's panoramas.
+/// The simulated panoramic camera that takes the map's panoramas, as the
+/// loop's panorama source.
 fn sim_camera(
     world: &World,
     dir: Option<&std::path::Path>,
     camera: &MapCamera,
     truth: PoseSource,
-) -> Result<(SimPanoramaCamera, ImageGeometry)> {
+) -> Result<PanoramicCamera> {
     let geometry = camera
         .geometry
         .clone()
@@ -333,22 +334,31 @@ fn sim_camera(
         bail!("the map's cylindrical geometry is not one the simulated camera renders (its horizon is off the centre row)");
     }
     let scene = Arc::new(scene_of(world, dir)?);
-    Ok((SimPanoramaCamera::new(scene, truth, config)?, geometry))
+    let lens = SimPanoramaCamera::new(scene, truth, config)?;
+    Ok(PanoramicCamera::new(
+        Box::new(lens),
+        geometry,
+        camera.extractor,
+    ))
 }
 
 /// Runs the navigation, stopping the robot on Ctrl-C.
-async fn navigate(
-    navigator: &Navigator<'_>,
-    robot: Robot<'_>,
-    base: &dyn MobileBase,
-    goal: u32,
+async fn navigate<R: MobileBase + Compass>(
+    job: &Job<'_>,
+    robot: &R,
+    panorama: &mut dyn PanoramaSource,
     observer: Observer<'_>,
 ) -> Result<NavReport, NavFailure> {
+    let parts = Robot {
+        base: robot,
+        compass: robot,
+        panorama,
+    };
     tokio::select! {
-        r = navigator.navigate(robot, goal, Some(observer)) => r,
+        r = job.navigator.navigate(parts, job.goal, Some(observer)) => r,
         _ = tokio::signal::ctrl_c() => {
             // The loop's future is dropped mid-step: stop the robot here.
-            let _ = base.stop().await;
+            let _ = robot.stop().await;
             eprintln!("interrupted: the robot was sent STOP");
             Err(NavFailure { error: cataglyph_nav::NavError::Interrupted, report: Box::default() })
         }
@@ -374,20 +384,8 @@ async fn run_sim(
         config.odometry = cataglyph_sim::robot::OdometryNoise::NONE;
     }
     let robot = SimRobot::new(&world, start_pose(args, map)?, config)?;
-    let (cam, geometry) = sim_camera(&world, dir.as_deref(), camera, robot.truth_source())?;
-    let mut source = PanoramicCamera::new(Box::new(cam), geometry, camera.extractor);
-    let result = navigate(
-        job.navigator,
-        Robot {
-            base: &robot,
-            compass: &robot,
-            panorama: &mut source,
-        },
-        &robot,
-        job.goal,
-        printer,
-    )
-    .await;
+    let mut source = sim_camera(&world, dir.as_deref(), camera, robot.truth_source())?;
+    let result = navigate(job, &robot, &mut source, printer).await;
     Ok(Outcome {
         result,
         trajectory: robot.trajectory(),
@@ -419,22 +417,10 @@ async fn run_sim_p2os(
     .await?;
     let h = handle.clone();
     let truth: PoseSource = Arc::new(move || h.with(|s| s.truth()));
-    let (cam, geometry) = sim_camera(&world, dir.as_deref(), camera, truth.clone())?;
-    let mut source = PanoramicCamera::new(Box::new(cam), geometry, camera.extractor);
+    let mut source = sim_camera(&world, dir.as_deref(), camera, truth.clone())?;
     let probe = truth.clone();
     let (trajectory, observer) = recording(printer, move || probe());
-    let result = navigate(
-        job.navigator,
-        Robot {
-            base: &robot,
-            compass: &robot,
-            panorama: &mut source,
-        },
-        &robot,
-        job.goal,
-        observer,
-    )
-    .await;
+    let result = navigate(job, &robot, &mut source, observer).await;
     let _ = robot.shutdown().await;
     // What the simulator decoded: the robot must come to rest.
     let mut rest = None;
@@ -504,19 +490,7 @@ async fn run_robot(job: &Job<'_>, device: &str, printer: Observer<'static>) -> R
     );
     let r = robot.clone();
     let (trajectory, observer) = recording(printer, move || r.state().pose);
-    let source: &mut dyn PanoramaSource = &mut source;
-    let result = navigate(
-        job.navigator,
-        Robot {
-            base: robot.as_ref(),
-            compass: robot.as_ref(),
-            panorama: source,
-        },
-        robot.as_ref(),
-        job.goal,
-        observer,
-    )
-    .await;
+    let result = navigate(job, robot.as_ref(), &mut source, observer).await;
     let _ = robot.shutdown().await;
     let trajectory = trajectory.lock().expect("trajectory").clone();
     Ok(Outcome {

@@ -96,6 +96,16 @@ impl Default for Duplicates {
 impl Duplicates {
     /// The features with every later duplicate of an earlier one left out.
     pub fn distinct(&self, features: &[Feature]) -> Vec<Feature> {
+        self.kept(features, |f| f)
+            .into_iter()
+            .map(|i| features[i].clone())
+            .collect()
+    }
+
+    /// The indices, ascending, of the items that [`Self::distinct`] keeps:
+    /// each item's feature by `feature` (for features carried with more, such
+    /// as their image regions).
+    pub fn kept<T>(&self, items: &[T], feature: impl Fn(&T) -> &Feature) -> Vec<usize> {
         use std::collections::HashMap;
         let cell = self.angle.max(1e-9);
         let key = |f: &Feature| {
@@ -106,8 +116,9 @@ impl Duplicates {
         };
         let columns = (std::f64::consts::TAU / cell).ceil() as i64;
         let mut grid: HashMap<(i64, i64), Vec<usize>> = HashMap::new();
-        let mut kept: Vec<Feature> = Vec::with_capacity(features.len());
-        for f in features {
+        let mut kept: Vec<usize> = Vec::with_capacity(items.len());
+        for (index, item) in items.iter().enumerate() {
+            let f = feature(item);
             let (ka, ke) = key(f);
             let v = f.bearing.to_unit_vector();
             let twin = (-1..=1).any(|da| {
@@ -115,7 +126,7 @@ impl Duplicates {
                     grid.get(&((ka + da).rem_euclid(columns), ke + de))
                         .is_some_and(|ids| {
                             ids.iter().any(|&i| {
-                                let k: &Feature = &kept[i];
+                                let k = feature(&items[i]);
                                 let (a, b) = (k.scale.max(f.scale), k.scale.min(f.scale));
                                 k.bearing.to_unit_vector().angle(&v) < self.angle
                                     && a <= b * self.scale_ratio
@@ -126,8 +137,8 @@ impl Duplicates {
             if !twin {
                 grid.entry((ka.rem_euclid(columns), ke))
                     .or_default()
-                    .push(kept.len());
-                kept.push(f.clone());
+                    .push(index);
+                kept.push(index);
             }
         }
         kept

@@ -19,11 +19,13 @@ pub struct PlotError {
     pub message: String,
 }
 
-/// A chart of the floor plane in metres, captioned, with labelled axes.
-type FloorChart<'a, 'b> =
+/// A chart of the floor plane in metres.
+pub type FloorChart<'a, 'b> =
     ChartContext<'a, SVGBackend<'b>, Cartesian2d<RangedCoordf64, RangedCoordf64>>;
 
-fn floor_chart<'a, 'b>(
+/// A chart of the floor plane on `root`: `x` and `y` in metres, captioned,
+/// with labelled axes and no grid.
+pub fn floor_chart<'a, 'b>(
     root: &'a DrawingArea<SVGBackend<'b>, Shift>,
     caption: &str,
     x: std::ops::Range<f64>,
