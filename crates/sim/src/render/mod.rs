@@ -13,6 +13,7 @@ mod texture;
 pub mod world;
 
 pub use grid::{render_grid, GridSpec};
+use scene::Fan;
 pub use scene::{Scene, TextureSearch};
 pub use texture::Texture;
 pub use world::{World, WorldError};
@@ -133,8 +134,8 @@ impl Default for Supersample {
 }
 
 /// A ray's direction (any length), the angle one sample covers (radians), and
-/// the boxes it can meet (all when `None`).
-type Ray<'a> = Option<(Vector3<f64>, f64, Option<&'a [u16]>)>;
+/// what it shares with the other rays of its panorama column, if any.
+type Ray<'a> = Option<(Vector3<f64>, f64, Option<&'a Fan>)>;
 
 impl Scene {
     /// A panorama or mirror image at `pose` (column 0 or azimuth 0 looks along
@@ -171,13 +172,13 @@ impl Scene {
                     1.0
                 };
                 let alpha_h = std::f64::consts::TAU / f64::from(width) / n as f64;
-                // Per sample column: its direction and the boxes it can meet.
-                let spans = self.box_spans(&eye);
-                let cols: Vec<((f64, f64), Vec<u16>)> = (0..w as usize * n)
+                // Per sample column: its direction and what its rays share.
+                let cols: Vec<(f64, f64, Fan)> = (0..w as usize * n)
                     .map(|i| {
                         let az =
                             pose.heading + sign * std::f64::consts::TAU * sub(i) / f64::from(width);
-                        (az.sin_cos(), Scene::boxes_towards(&spans, az, alpha_h))
+                        let (s, c) = az.sin_cos();
+                        (c, s, self.fan(&eye, c, s))
                     })
                     .collect();
                 let rows: Vec<(f64, f64)> = (0..h as usize * n)
@@ -188,8 +189,8 @@ impl Scene {
                     })
                     .collect();
                 Ok(self.shade(eye, w, h, n, |i, j| {
-                    let (((s, c), boxes), (z, alpha)) = (&cols[i], rows[j]);
-                    Some((Vector3::new(*c, *s, z), alpha, Some(boxes.as_slice())))
+                    let ((c, s, fan), (z, alpha)) = (&cols[i], rows[j]);
+                    Some((Vector3::new(*c, *s, z), alpha, Some(fan)))
                 }))
             }
             ImageGeometry::Equirectangular { .. } | ImageGeometry::Mirror { .. } => {
@@ -261,8 +262,8 @@ impl Scene {
                 let mut sum = 0.0f32;
                 for j in y * n..(y + 1) * n {
                     for i in x * n..(x + 1) * n {
-                        if let Some((d, alpha, boxes)) = ray(i, j) {
-                            sum += self.sample(&eye, &d, alpha, boxes);
+                        if let Some((d, alpha, fan)) = ray(i, j) {
+                            sum += self.sample(&eye, &d, alpha, fan);
                         }
                     }
                 }
@@ -274,14 +275,8 @@ impl Scene {
 
     /// The grey seen along one ray; `alpha` is the angle the ray stands for.
     #[inline]
-    fn sample(
-        &self,
-        eye: &Vector3<f64>,
-        d: &Vector3<f64>,
-        alpha: f64,
-        boxes: Option<&[u16]>,
-    ) -> f32 {
-        match self.trace(eye, d, boxes) {
+    fn sample(&self, eye: &Vector3<f64>, d: &Vector3<f64>, alpha: f64, fan: Option<&Fan>) -> f32 {
+        match self.trace(eye, d, fan) {
             Some(hit) => {
                 let len = d.norm();
                 let cos = (hit.normal.dot(d) / len).abs().max(0.1);

@@ -101,6 +101,65 @@ struct SceneBox {
     faces: [Material; 6],
 }
 
+/// A slab test in progress: the ray's entry and exit distances over the axes
+/// tried so far, and the axis it enters by.
+#[derive(Debug, Clone, Copy)]
+struct Slab {
+    near: f64,
+    far: f64,
+    entry: usize,
+}
+
+impl Slab {
+    /// Before any axis: the whole line.
+    const FULL: Slab = Slab {
+        near: f64::NEG_INFINITY,
+        far: f64::INFINITY,
+        entry: 0,
+    };
+
+    /// Clips to `lo..hi` along axis `k` (ray origin `o`, direction `d` on that
+    /// axis); `None` when the ray misses.
+    #[inline]
+    fn axis(&mut self, k: usize, o: f64, d: f64, lo: f64, hi: f64) -> Option<()> {
+        if d == 0.0 {
+            return (lo..=hi).contains(&o).then_some(());
+        }
+        let inv = 1.0 / d;
+        let (mut t0, mut t1) = ((lo - o) * inv, (hi - o) * inv);
+        if t0 > t1 {
+            std::mem::swap(&mut t0, &mut t1);
+        }
+        if t0 > self.near {
+            self.near = t0;
+            self.entry = k;
+        }
+        self.far = self.far.min(t1);
+        (self.near <= self.far).then_some(())
+    }
+}
+
+/// A ray against one box after the horizontal axes of the slab test.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct BoxRay {
+    index: u16,
+    /// The ray's origin in the box's frame.
+    ol: Vector3<f64>,
+    /// The ray's horizontal direction in the box's frame.
+    dl: [f64; 2],
+    slab: Slab,
+}
+
+/// What all rays from one origin with the same horizontal direction share (a
+/// column of a cylindrical panorama): the nearest wall along that direction
+/// and the boxes the ray's shadow on the floor crosses. Their vertical
+/// direction then only finishes each test.
+#[derive(Debug, Clone)]
+pub(crate) struct Fan {
+    wall: (f64, usize),
+    boxes: Vec<BoxRay>,
+}
+
 impl SceneBox {
     fn to_local(&self, p: &Vector3<f64>) -> Vector3<f64> {
         let (dx, dy) = (p.x - self.center[0], p.y - self.center[1]);
@@ -116,54 +175,51 @@ impl SceneBox {
         l.x.abs() < self.half[0] && l.y.abs() < self.half[1] && l.z > self.z0 && l.z < self.z1
     }
 
-    /// Slab test in the box's frame; the entry face, from outside only.
+    /// The slab test on the two horizontal axes, in the box's frame: what all
+    /// rays with the horizontal direction (`dx`, `dy`) from `o` share. `None`
+    /// when the ray's shadow on the floor misses the box.
     #[inline]
-    fn intersect(&self, o: &Vector3<f64>, d: &Vector3<f64>) -> Option<(f64, usize, f64, f64)> {
+    fn horizontal(&self, index: u16, o: &Vector3<f64>, dx: f64, dy: f64) -> Option<BoxRay> {
         let ol = self.to_local(o);
-        let dl = Vector3::new(
-            self.cos * d.x + self.sin * d.y,
-            -self.sin * d.x + self.cos * d.y,
-            d.z,
-        );
-        let lo = [-self.half[0], -self.half[1], self.z0];
-        let hi = [self.half[0], self.half[1], self.z1];
-        let (mut t_near, mut t_far, mut axis) = (f64::NEG_INFINITY, f64::INFINITY, 0usize);
-        for k in 0..3 {
-            if dl[k] == 0.0 {
-                if ol[k] < lo[k] || ol[k] > hi[k] {
-                    return None;
-                }
-                continue;
-            }
-            let inv = 1.0 / dl[k];
-            let (mut t0, mut t1) = ((lo[k] - ol[k]) * inv, (hi[k] - ol[k]) * inv);
-            if t0 > t1 {
-                std::mem::swap(&mut t0, &mut t1);
-            }
-            if t0 > t_near {
-                t_near = t0;
-                axis = k;
-            }
-            t_far = t_far.min(t1);
-            if t_near > t_far {
-                return None;
-            }
-        }
-        if t_near <= 1e-9 {
+        let dl = [
+            self.cos * dx + self.sin * dy,
+            -self.sin * dx + self.cos * dy,
+        ];
+        let mut slab = Slab::FULL;
+        slab.axis(0, ol.x, dl[0], -self.half[0], self.half[0])?;
+        slab.axis(1, ol.y, dl[1], -self.half[1], self.half[1])?;
+        Some(BoxRay {
+            index,
+            ol,
+            dl,
+            slab,
+        })
+    }
+
+    /// Completes the slab test of `ray` with its vertical direction `dz`: the
+    /// distance to the entry face (from outside only), the face and its (u, v).
+    #[inline]
+    fn enter(&self, ray: &BoxRay, dz: f64) -> Option<(f64, usize, f64, f64)> {
+        let mut slab = ray.slab;
+        slab.axis(2, ray.ol.z, dz, self.z0, self.z1)?;
+        let t = slab.near;
+        if t <= 1e-9 {
             return None;
         }
-        let p = ol + dl * t_near;
+        let ol = &ray.ol;
+        let (px, py, pz) = (ol.x + ray.dl[0] * t, ol.y + ray.dl[1] * t, ol.z + dz * t);
+        let downwards = [ray.dl[0], ray.dl[1], dz][slab.entry] < 0.0;
         // Face index and its (u, v): u runs along the face, v upwards (or along y
         // on the top and bottom).
-        let (face, u, v) = match (axis, dl[axis] < 0.0) {
-            (0, true) => (0, p.y + self.half[1], p.z - self.z0),
-            (0, false) => (1, self.half[1] - p.y, p.z - self.z0),
-            (1, true) => (2, self.half[0] - p.x, p.z - self.z0),
-            (1, false) => (3, p.x + self.half[0], p.z - self.z0),
-            (_, true) => (4, p.x + self.half[0], p.y + self.half[1]),
-            (_, false) => (5, p.x + self.half[0], p.y + self.half[1]),
+        let (face, u, v) = match (slab.entry, downwards) {
+            (0, true) => (0, py + self.half[1], pz - self.z0),
+            (0, false) => (1, self.half[1] - py, pz - self.z0),
+            (1, true) => (2, self.half[0] - px, pz - self.z0),
+            (1, false) => (3, px + self.half[0], pz - self.z0),
+            (_, true) => (4, px + self.half[0], py + self.half[1]),
+            (_, false) => (5, px + self.half[0], py + self.half[1]),
         };
-        Some((t_near, face, u, v))
+        Some((t, face, u, v))
     }
 
     fn normal(&self, face: usize) -> Vector3<f64> {
@@ -314,100 +370,70 @@ impl Scene {
         Ok(())
     }
 
-    /// For each box, the world azimuths it can cover seen from `eye`: the
-    /// direction of its centre and the extent either side; `None` when the eye
-    /// stands over or under it (any direction can meet it).
-    pub(crate) fn box_spans(&self, eye: &Vector3<f64>) -> Vec<Option<(f64, f64, f64)>> {
-        self.boxes
-            .iter()
-            .map(|b| {
-                let l = b.to_local(eye);
-                if l.x.abs() <= b.half[0] && l.y.abs() <= b.half[1] {
-                    return None;
-                }
-                let centre = (b.center[1] - eye.y).atan2(b.center[0] - eye.x);
-                let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
-                for (sx, sy) in [(1.0, 1.0), (1.0, -1.0), (-1.0, 1.0), (-1.0, -1.0)] {
-                    let (cx, cy) = (sx * b.half[0], sy * b.half[1]);
-                    let wx = b.center[0] + b.cos * cx - b.sin * cy;
-                    let wy = b.center[1] + b.sin * cx + b.cos * cy;
-                    let a = cataglyph_core::angle::wrap_pi((wy - eye.y).atan2(wx - eye.x) - centre);
-                    lo = lo.min(a);
-                    hi = hi.max(a);
-                }
-                Some((centre, lo, hi))
-            })
-            .collect()
+    /// The horizontal part of the rays from `o` with horizontal direction
+    /// (`dx`, `dy`): see [`Fan`].
+    pub(crate) fn fan(&self, o: &Vector3<f64>, dx: f64, dy: f64) -> Fan {
+        Fan {
+            wall: self.wall(o, dx, dy),
+            boxes: self
+                .boxes
+                .iter()
+                .enumerate()
+                .filter_map(|(i, b)| b.horizontal(i as u16, o, dx, dy))
+                .collect(),
+        }
     }
 
-    /// The boxes a ray of world azimuth `azimuth` can meet, given `box_spans`;
-    /// `margin` widens each span (radians).
-    pub(crate) fn boxes_towards(
-        spans: &[Option<(f64, f64, f64)>],
-        azimuth: f64,
-        margin: f64,
-    ) -> Vec<u16> {
-        spans
-            .iter()
-            .enumerate()
-            .filter(|(_, s)| match s {
-                None => true,
-                Some((centre, lo, hi)) => {
-                    let a = cataglyph_core::angle::wrap_pi(azimuth - centre);
-                    a >= lo - margin && a <= hi + margin
-                }
-            })
-            .map(|(i, _)| i as u16)
-            .collect()
+    /// The nearest of the walls along the horizontal direction (`dx`, `dy`)
+    /// from `o`: distance and plane (`usize::MAX` for a vertical ray).
+    #[inline]
+    fn wall(&self, o: &Vector3<f64>, dx: f64, dy: f64) -> (f64, usize) {
+        let mut best = (f64::INFINITY, usize::MAX);
+        plane_axis(&mut best, dx, o.x, self.size[0], 1, 3);
+        plane_axis(&mut best, dy, o.y, self.size[1], 2, 0);
+        best
     }
 
     /// The first surface hit by the ray `o + t d` (t > 0); `o` inside the room.
-    /// Only the boxes in `boxes` are tried, all of them when `None`.
+    /// `fan`, when given, is [`Scene::fan`] of `o` and `d`'s horizontal part.
     #[inline]
     pub(crate) fn trace(
         &self,
         o: &Vector3<f64>,
         d: &Vector3<f64>,
-        boxes: Option<&[u16]>,
+        fan: Option<&Fan>,
     ) -> Option<Hit<'_>> {
-        let [w, l, h] = self.size;
-        let mut best_t = f64::INFINITY;
-        let mut best_plane = usize::MAX;
-        let axes = [
-            (d.x, o.x, w, 1usize, 3usize),
-            (d.y, o.y, l, 2, 0),
-            (d.z, o.z, h, 5, 4),
-        ];
-        for (dk, ok, hi, plane_hi, plane_lo) in axes {
-            if dk > 0.0 {
-                let t = (hi - ok) / dk;
-                if t < best_t {
-                    best_t = t;
-                    best_plane = plane_hi;
-                }
-            } else if dk < 0.0 {
-                let t = -ok / dk;
-                if t < best_t {
-                    best_t = t;
-                    best_plane = plane_lo;
-                }
-            }
-        }
+        let mut plane = match fan {
+            Some(f) => f.wall,
+            None => self.wall(o, d.x, d.y),
+        };
+        plane_axis(&mut plane, d.z, o.z, self.size[2], 5, 4);
+        let (mut best_t, best_plane) = plane;
         if best_plane == usize::MAX {
             return None;
         }
         let mut best_box = None;
-        let mut try_box = |i: usize| {
-            if let Some((t, face, u, v)) = self.boxes[i].intersect(o, d) {
+        let mut try_box = |b: &SceneBox, ray: &BoxRay| {
+            if let Some((t, face, u, v)) = b.enter(ray, d.z) {
                 if t < best_t {
                     best_t = t;
-                    best_box = Some((i, face, u, v));
+                    best_box = Some((usize::from(ray.index), face, u, v));
                 }
             }
         };
-        match boxes {
-            Some(list) => list.iter().for_each(|&i| try_box(usize::from(i))),
-            None => (0..self.boxes.len()).for_each(try_box),
+        match fan {
+            Some(f) => {
+                for ray in &f.boxes {
+                    try_box(&self.boxes[usize::from(ray.index)], ray);
+                }
+            }
+            None => {
+                for (i, b) in self.boxes.iter().enumerate() {
+                    if let Some(ray) = b.horizontal(i as u16, o, d.x, d.y) {
+                        try_box(b, &ray);
+                    }
+                }
+            }
         }
         if let Some((i, face, u, v)) = best_box {
             let b = &self.boxes[i];
@@ -419,6 +445,7 @@ impl Scene {
                 normal: b.normal(face),
             });
         }
+        let [w, l, _] = self.size;
         let p = o + d * best_t;
         let (u, v) = match best_plane {
             0 => (p.x, p.z),
@@ -434,6 +461,23 @@ impl Scene {
             v,
             normal: Vector3::from(PLANE_NORMALS[best_plane]),
         })
+    }
+}
+
+/// One axis of the room's planes: a ray from `o` with direction `d` on it meets
+/// the plane at `hi` (index `plane_hi`) or at 0 (`plane_lo`); keeps the nearer
+/// of that and `best`.
+#[inline]
+fn plane_axis(best: &mut (f64, usize), d: f64, o: f64, hi: f64, plane_hi: usize, plane_lo: usize) {
+    let (t, plane) = if d > 0.0 {
+        ((hi - o) / d, plane_hi)
+    } else if d < 0.0 {
+        (-o / d, plane_lo)
+    } else {
+        return;
+    };
+    if t < best.0 {
+        *best = (t, plane);
     }
 }
 
@@ -468,4 +512,46 @@ fn scene_box(
         sb.faces[k] = material(s, sb.normal(k))?;
     }
     Ok(sb)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use proptest::prelude::*;
+
+    fn lab() -> &'static Scene {
+        static LAB: std::sync::OnceLock<Scene> = std::sync::OnceLock::new();
+        LAB.get_or_init(|| {
+            let world = crate::render::presets::load("robot-lab").expect("preset");
+            Scene::new(&world, &TextureSearch::standard(None)).expect("textures")
+        })
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(64))]
+
+        /// A panorama column's shared part ([`Scene::fan`]) changes nothing: every
+        /// ray of the column hits what the ray traced on its own hits, to the bit.
+        #[test]
+        fn a_fan_traces_exactly_as_single_rays(
+            x in 0.05f64..10.45,
+            y in 0.05f64..11.15,
+            z in 0.1f64..2.9,
+            azimuth in -3.2f64..3.2,
+            slopes in proptest::collection::vec(-4.0f64..4.0, 1..40),
+        ) {
+            let scene = lab();
+            let eye = Vector3::new(x, y, z);
+            prop_assume!(scene.check_eye(&eye).is_ok());
+            let (s, c) = azimuth.sin_cos();
+            let fan = scene.fan(&eye, c, s);
+            for dz in slopes {
+                let d = Vector3::new(c, s, dz);
+                let summary = |h: Option<Hit<'_>>| {
+                    h.map(|h| (h.t, h.u, h.v, h.normal, std::ptr::from_ref(h.material)))
+                };
+                prop_assert_eq!(summary(scene.trace(&eye, &d, Some(&fan))), summary(scene.trace(&eye, &d, None)));
+            }
+        }
+    }
 }

@@ -16,33 +16,65 @@ pub struct Texture {
 struct Level {
     width: usize,
     height: usize,
+    /// `(width + 1) x (height + 1)` texels: the level's texels with its first
+    /// column repeated after the last and its first row after the last, so the
+    /// four texels of a bilinear sample are always at `i`, `i + 1`,
+    /// `i + stride` and `i + stride + 1`.
     texels: Vec<u8>,
+    /// `1 / width` and `1 / height`, for the tiling wrap without a division.
+    inv_width: f64,
+    inv_height: f64,
 }
 
 impl Level {
+    /// A level from its `width x height` texels, row-major.
+    fn new(width: usize, height: usize, texels: &[u8]) -> Self {
+        let mut padded = Vec::with_capacity((width + 1) * (height + 1));
+        for row in texels
+            .chunks_exact(width)
+            .chain(texels.chunks_exact(width).take(1))
+        {
+            padded.extend_from_slice(row);
+            padded.push(row[0]);
+        }
+        Self {
+            width,
+            height,
+            texels: padded,
+            inv_width: 1.0 / width as f64,
+            inv_height: 1.0 / height as f64,
+        }
+    }
+
+    /// Texels per row of `texels`.
+    #[inline]
+    fn stride(&self) -> usize {
+        self.width + 1
+    }
+
     #[inline]
     fn at(&self, x: i64, y: i64) -> f32 {
         let xi = x.rem_euclid(self.width as i64) as usize;
         let yi = y.rem_euclid(self.height as i64) as usize;
-        f32::from(self.texels[yi * self.width + xi])
+        f32::from(self.texels[yi * self.stride() + xi])
     }
 
     /// Bilinear sample at continuous texel coordinates of this level (texel
-    /// centres at integer + 0.5), tiling. Two wraps per axis, not one per texel,
-    /// and 32-bit integer maths: this is the renderer's inner loop.
+    /// centres at integer + 0.5), tiling. One wrap per axis, not one per texel,
+    /// no integer division and one bounds check: this is the renderer's inner
+    /// loop.
     #[inline]
     fn bilinear(&self, x: f64, y: f64) -> f32 {
         let (x0, ax) = split(x - 0.5);
         let (y0, ay) = split(y - 0.5);
-        let (w, h) = (self.width as i32, self.height as i32);
-        let x0 = x0.rem_euclid(w) as usize;
-        let y0 = y0.rem_euclid(h) as usize;
-        let x1 = if x0 + 1 == self.width { 0 } else { x0 + 1 };
-        let y1 = if y0 + 1 == self.height { 0 } else { y0 + 1 };
-        let (r0, r1) = (y0 * self.width, y1 * self.width);
-        let t = |i: usize| f32::from(self.texels[i]);
-        let top = t(r0 + x0) * (1.0 - ax) + t(r0 + x1) * ax;
-        let bottom = t(r1 + x0) * (1.0 - ax) + t(r1 + x1) * ax;
+        let x0 = wrap(x0, self.width as i32, self.inv_width);
+        let y0 = wrap(y0, self.height as i32, self.inv_height);
+        let stride = self.stride();
+        let i = y0 * stride + x0;
+        let quad = &self.texels[i..i + stride + 2];
+        let t = |k: usize| f32::from(quad[k]);
+        let top = t(0) * (1.0 - ax) + t(1) * ax;
+        let bottom = t(stride) * (1.0 - ax) + t(stride + 1) * ax;
         (top * (1.0 - ay) + bottom * ay) * (1.0 / 255.0)
     }
 
@@ -60,11 +92,7 @@ impl Level {
                 texels.push((s / 4.0).round() as u8);
             }
         }
-        Level {
-            width: w,
-            height: h,
-            texels,
-        }
+        Level::new(w, h, &texels)
     }
 }
 
@@ -77,11 +105,7 @@ impl Texture {
             "texel count must match the size"
         );
         assert!(width > 0 && height > 0, "a texture has at least one texel");
-        let mut levels = vec![Level {
-            width,
-            height,
-            texels,
-        }];
+        let mut levels = vec![Level::new(width, height, &texels)];
         while levels.last().is_some_and(|l| l.width > 1 || l.height > 1) {
             let next = levels.last().expect("non-empty").halve();
             levels.push(next);
@@ -109,11 +133,11 @@ impl Texture {
         let l0 = lod as usize;
         let t = lod - l0 as f32;
         let at = |l: usize| {
-            let scale = (1u64 << l) as f64;
-            let level = &self.levels[l];
-            // Each level's texel is `scale` full-resolution texels (the box filter
-            // of an odd size loses a fraction of a texel; negligible here).
-            level.bilinear(u / scale, v / scale)
+            // Each level's texel is 2^l full-resolution texels (the box filter of
+            // an odd size loses a fraction of a texel; negligible here). Scaling
+            // by a power of two is exact, so the product equals the quotient.
+            let inv_scale = 1.0 / (1u64 << l) as f64;
+            self.levels[l].bilinear(u * inv_scale, v * inv_scale)
         };
         let a = at(l0);
         if t == 0.0 || l0 + 1 >= self.levels.len() {
@@ -124,15 +148,45 @@ impl Texture {
     }
 }
 
-/// The integer part (towards minus infinity, clamped to the i32 range) and the
-/// fraction of `v`: a floor that compiles inline on every x86-64, unlike
-/// `f64::floor` without SSE 4.1.
+/// Adding this to a double of magnitude below 2^51 rounds it to an integer,
+/// which then stands in the low bits of the sum's mantissa.
+const ROUND: f64 = 6_755_399_441_055_744.0; // 1.5 * 2^52
+
+/// `v` rounded to the nearest integer, as an `i32` and as an `f64` (exact for
+/// |v| < 2^31; any other value, NaN included, gives some integer and no panic).
+/// Two instructions, where a saturating `as` cast takes five.
+#[inline]
+fn round(v: f64) -> (i32, f64) {
+    let r = v + ROUND;
+    (r.to_bits() as i32, r - ROUND)
+}
+
+/// The integer part (towards minus infinity) and the fraction of `v`, exact for
+/// |v| < 2^31 (a texture coordinate is far smaller).
 #[inline]
 fn split(v: f64) -> (i32, f32) {
-    let v = v.clamp(-1.0e9, 1.0e9);
-    let t = v as i32; // truncates towards zero
-    let i = if f64::from(t) > v { t - 1 } else { t };
-    (i, (v - f64::from(i)) as f32)
+    let (i, f) = round(v);
+    let below = f > v;
+    let (i, f) = (
+        i.wrapping_sub(i32::from(below)),
+        f - f64::from(u8::from(below)),
+    );
+    (i, (v - f) as f32)
+}
+
+/// `i.rem_euclid(n)` for `n > 0` without an integer division, which costs more
+/// than the rest of a texel fetch: the quotient rounded from the reciprocal
+/// `inv_n`, then the remainder, off by at most `n`, brought into `0..n`.
+#[inline]
+fn wrap(i: i32, n: i32, inv_n: f64) -> usize {
+    let (q, _) = round(f64::from(i) * inv_n);
+    let r = i.wrapping_sub(q.wrapping_mul(n));
+    let r = r.wrapping_add(n & (r >> 31));
+    if (0..n).contains(&r) {
+        r as usize
+    } else {
+        i.rem_euclid(n) as usize // not reached for |i| < 2^30
+    }
 }
 
 /// log2 for x >= 1, exact at powers of two and linear in between (the mip
@@ -151,7 +205,20 @@ mod tests {
 
     #[test]
     fn floor_and_log2_helpers() {
-        for v in [-3.5, -3.0, -0.25, 0.0, 0.75, 2.0, 1e7 + 0.5] {
+        for v in [
+            -3.5,
+            -3.0,
+            -2.5,
+            -0.25,
+            -0.0,
+            0.0,
+            0.5,
+            0.75,
+            1.5,
+            2.0,
+            1e7 + 0.5,
+            -1e9 - 0.5,
+        ] {
             let (i, f) = split(v);
             assert_eq!(f64::from(i), v.floor(), "{v}");
             assert!((0.0..1.0).contains(&f));
@@ -161,6 +228,21 @@ mod tests {
         }
         assert_eq!(fast_log2(8.0), 3.0);
         assert!(fast_log2(5.0) < fast_log2(5.1));
+    }
+
+    #[test]
+    fn wrap_is_the_euclidean_remainder() {
+        for n in [1, 2, 3, 7, 640, 1000, 4093] {
+            let inv = 1.0 / f64::from(n);
+            let mut cases: Vec<i32> = (-3 * n - 2..3 * n + 2).collect();
+            for k in [-1_000_000_000 / n, -77_777, 77_777, 1_000_000_000 / n] {
+                cases.extend([k * n - 1, k * n, k * n + 1]);
+            }
+            cases.extend([-1_000_000_000, 1_000_000_000, i32::MIN + 1, i32::MAX]);
+            for i in cases {
+                assert_eq!(wrap(i, n, inv), i.rem_euclid(n) as usize, "{i} mod {n}");
+            }
+        }
     }
 
     #[test]
