@@ -1,5 +1,6 @@
 //! The two detectors of the paper, on OpenCV, with OpenCV's defaults.
 
+use std::cell::RefCell;
 use std::fmt;
 use std::str::FromStr;
 
@@ -258,7 +259,30 @@ impl Detector {
         }
     }
 
-    fn mser(&self) -> Result<opencv::core::Ptr<MSER>, FeatureError> {
+    /// Runs `f` with this thread's MSER for these parameters, built on first
+    /// use and kept: OpenCV's MSER keeps its working buffers (several times the
+    /// image) from one call to the next, and a new one for every image would
+    /// allocate them again and fault in their pages, which cost half as much
+    /// as the detection itself.
+    fn with_mser<R>(
+        &self,
+        f: impl FnOnce(&mut opencv::core::Ptr<MSER>) -> Result<R, FeatureError>,
+    ) -> Result<R, FeatureError> {
+        thread_local! {
+            static KEPT: RefCell<Option<(MserParams, opencv::core::Ptr<MSER>)>> =
+                const { RefCell::new(None) };
+        }
+        KEPT.with(|kept| {
+            let mut kept = kept.borrow_mut();
+            let mser = match &mut *kept {
+                Some((params, mser)) if *params == self.mser => mser,
+                slot => &mut slot.insert((self.mser, self.new_mser()?)).1,
+            };
+            f(mser)
+        })
+    }
+
+    fn new_mser(&self) -> Result<opencv::core::Ptr<MSER>, FeatureError> {
         let p = self.mser;
         Ok(MSER::create(
             p.delta,
@@ -290,7 +314,7 @@ impl Detector {
             DetectorKind::Mser => {
                 let (mut points, mut boxes) =
                     (Vector::<Vector<Point>>::new(), Vector::<Rect>::new());
-                self.mser()?.detect_regions(mat, &mut points, &mut boxes)?;
+                self.with_mser(|mser| Ok(mser.detect_regions(mat, &mut points, &mut boxes)?))?;
                 Ok(points
                     .iter()
                     .filter_map(|p| Region::from_points(p.as_slice()))
@@ -363,8 +387,50 @@ impl Detector {
 }
 
 #[cfg(test)]
-mod pyramid_tests {
+mod tests {
     use super::*;
+
+    /// Dark discs of the given radii on a light background.
+    fn discs(radii: &[i32]) -> Mat {
+        let (w, h) = (64 * radii.len() as i32, 64);
+        let mut px = vec![220u8; (w * h) as usize];
+        for (k, &r) in radii.iter().enumerate() {
+            let cx = 64 * k as i32 + 32;
+            for y in 0..h {
+                for x in 0..w {
+                    if (x - cx).pow(2) + (y - 32).pow(2) <= r * r {
+                        px[(y * w + x) as usize] = 30;
+                    }
+                }
+            }
+        }
+        crate::GrayImage::from_raw(w as u32, h as u32, &px)
+            .expect("image")
+            .mat
+    }
+
+    #[test]
+    fn the_kept_mser_finds_what_a_new_one_finds() {
+        let (a, b) = (discs(&[6, 9, 14]), discs(&[20, 5]));
+        let mser = Detector::new(DetectorKind::Mser);
+        let first = mser.regions(&a).unwrap();
+        assert!(first.len() >= 3, "{} regions", first.len());
+        // Another image in between, and other parameters (a new MSER), change nothing.
+        assert!(!mser.regions(&b).unwrap().is_empty());
+        let picky = Detector {
+            mser: MserParams {
+                min_area: 500,
+                ..MserParams::default()
+            },
+            ..mser
+        };
+        let big = picky.regions(&a).unwrap();
+        assert!(big.len() < first.len() && big.iter().all(|r| r.area >= 500.0));
+        assert_eq!(mser.regions(&a).unwrap(), first);
+        // Each thread keeps its own.
+        let elsewhere = std::thread::scope(|s| s.spawn(|| mser.regions(&a).unwrap()).join());
+        assert_eq!(elsewhere.unwrap(), first);
+    }
 
     #[test]
     fn a_size_maps_to_the_level_that_would_have_found_it() {
