@@ -142,7 +142,7 @@ impl Slab {
 /// A ray against one box after the horizontal axes of the slab test.
 #[derive(Debug, Clone, Copy)]
 pub(crate) struct BoxRay {
-    index: u16,
+    index: usize,
     /// The ray's origin in the box's frame.
     ol: Vector3<f64>,
     /// The ray's horizontal direction in the box's frame.
@@ -179,7 +179,7 @@ impl SceneBox {
     /// rays with the horizontal direction (`dx`, `dy`) from `o` share. `None`
     /// when the ray's shadow on the floor misses the box.
     #[inline]
-    fn horizontal(&self, index: u16, o: &Vector3<f64>, dx: f64, dy: f64) -> Option<BoxRay> {
+    fn horizontal(&self, index: usize, o: &Vector3<f64>, dx: f64, dy: f64) -> Option<BoxRay> {
         let ol = self.to_local(o);
         let dl = [
             self.cos * dx + self.sin * dy,
@@ -379,7 +379,7 @@ impl Scene {
                 .boxes
                 .iter()
                 .enumerate()
-                .filter_map(|(i, b)| b.horizontal(i as u16, o, dx, dy))
+                .filter_map(|(i, b)| b.horizontal(i, o, dx, dy))
                 .collect(),
         }
     }
@@ -417,19 +417,19 @@ impl Scene {
             if let Some((t, face, u, v)) = b.enter(ray, d.z) {
                 if t < best_t {
                     best_t = t;
-                    best_box = Some((usize::from(ray.index), face, u, v));
+                    best_box = Some((ray.index, face, u, v));
                 }
             }
         };
         match fan {
             Some(f) => {
                 for ray in &f.boxes {
-                    try_box(&self.boxes[usize::from(ray.index)], ray);
+                    try_box(&self.boxes[ray.index], ray);
                 }
             }
             None => {
                 for (i, b) in self.boxes.iter().enumerate() {
-                    if let Some(ray) = b.horizontal(i as u16, o, d.x, d.y) {
+                    if let Some(ray) = b.horizontal(i, o, d.x, d.y) {
                         try_box(b, &ray);
                     }
                 }
