@@ -31,9 +31,16 @@ const PLAUSIBLE_SLACK_S: f64 = 0.2;
 const REANCHOR_AFTER: u32 = 3;
 
 enum Request {
+    /// Sends one command; what the keep-alive re-sends stays as it is.
     Send(Command),
-    /// Motion commands that the keep-alive re-sends; empty: PULSE.
-    Motion(Vec<Command>),
+    /// Sends `send` in order and makes `keep` what the keep-alive re-sends
+    /// (PULSE when empty), in one step of the link task: as two requests, a
+    /// keep-alive tick between them would re-send the motion being replaced,
+    /// and a STOP followed by that old velocity would leave the robot driving.
+    Motion {
+        send: Vec<Command>,
+        keep: Vec<Command>,
+    },
     Config(oneshot::Sender<RobotConfig>),
     Shutdown(String, oneshot::Sender<()>),
 }
@@ -257,12 +264,15 @@ impl P2osRobot {
                 | Command::DHead(_)
                 | Command::Move(_)
         );
-        self.request(Request::Send(c))?;
         if stops {
             // A new motion mode: the keep-alive must not bring the old velocity back.
-            self.request(Request::Motion(Vec::new()))?;
+            self.request(Request::Motion {
+                send: vec![c],
+                keep: Vec::new(),
+            })
+        } else {
+            self.request(Request::Send(c))
         }
-        Ok(())
     }
 
     /// Drives the wheels independently, m/s (VEL2, in steps of the VEL2 divisor).
@@ -280,8 +290,10 @@ impl P2osRobot {
             left: unit(left)?,
             right: unit(right)?,
         };
-        self.request(Request::Send(c.clone()))?;
-        self.request(Request::Motion(vec![c]))
+        self.request(Request::Motion {
+            send: vec![c.clone()],
+            keep: vec![c],
+        })
     }
 
     /// Asks for the configuration packet.
@@ -415,10 +427,10 @@ impl MobileBase for P2osRobot {
                 return Err(RobotError::OutOfRange(format!("turn rate {w} rad/s")));
             }
             let cmds = vec![Command::Vel(mm as i32), Command::RVel(deg as i32)];
-            for c in &cmds {
-                self.request(Request::Send(c.clone()))?;
-            }
-            self.request(Request::Motion(cmds))
+            self.request(Request::Motion {
+                send: cmds.clone(),
+                keep: cmds,
+            })
         })
     }
 
@@ -496,7 +508,7 @@ async fn run_link(
     for p in backlog {
         inc.handle(p, &dec);
     }
-    let outcome: LinkState = loop {
+    let outcome: LinkState = 'link: loop {
         let lost_at = inc.last_sip + cfg.link_timeout;
         tokio::select! {
             r = link.read(&mut buf) => match r {
@@ -515,7 +527,14 @@ async fn run_link(
                         break LinkState::Lost(format!("write failed: {e}"));
                     }
                 }
-                Some(Request::Motion(cmds)) => keep = cmds,
+                Some(Request::Motion { send, keep: next }) => {
+                    keep = next;
+                    for c in &send {
+                        if let Err(e) = write_command(&mut link, c).await {
+                            break 'link LinkState::Lost(format!("write failed: {e}"));
+                        }
+                    }
+                }
                 Some(Request::Config(w)) => {
                     inc.config_waiters.push(w);
                     if let Err(e) = write_command(&mut link, &Command::Config).await {

@@ -355,3 +355,29 @@ async fn a_cut_link_is_reported_and_reconnection_finds_the_still_open_robot() {
     assert_eq!(s.link, LinkState::Up);
     robot.shutdown().await.unwrap();
 }
+
+/// A STOP is never undone by the keep-alive: with a keep-alive tick due at
+/// almost every turn of the link task, each stop after a velocity command must
+/// bring the robot to rest and leave it there, never re-send the old velocity.
+#[tokio::test]
+async fn a_stop_stays_a_stop_whatever_the_keep_alive() {
+    let sim = pioneer_on(Wire::Tcp, PioneerSimConfig::default(), 7).await;
+    let cfg = P2osConfig {
+        keep_alive: Duration::from_millis(1),
+        ..P2osConfig::default()
+    };
+    let robot = connect_with(&sim, cfg).await;
+    for round in 0..10 {
+        robot.set_velocity(0.3, 0.0).await.unwrap();
+        until_sim(&sim, Duration::from_secs(5), |d| d.velocity().0 > 0.05).await;
+        robot.stop().await.unwrap();
+        until_sim(&sim, Duration::from_secs(5), |d| d.rest_since().is_some()).await;
+        let rested = sim.now();
+        while sim.now() - rested < Duration::from_millis(300) {
+            tokio::time::sleep(Duration::from_millis(20)).await;
+            let v = sim.with(|d| d.velocity().0);
+            assert_eq!(v, 0.0, "round {round}: moving again at {v} m/s after STOP");
+        }
+    }
+    robot.shutdown().await.unwrap();
+}
