@@ -72,7 +72,7 @@ impl Level {
         let stride = self.stride();
         let i = y0 * stride + x0;
         let quad = &self.texels[i..i + stride + 2];
-        let t = |k: usize| f32::from(quad[k]);
+        let t = |k: usize| GREY[usize::from(quad[k])];
         let top = t(0) * (1.0 - ax) + t(1) * ax;
         let bottom = t(stride) * (1.0 - ax) + t(stride + 1) * ax;
         (top * (1.0 - ay) + bottom * ay) * (1.0 / 255.0)
@@ -147,6 +147,17 @@ impl Texture {
         }
     }
 }
+
+/// Each byte as a float: a load where a conversion takes more.
+static GREY: [f32; 256] = {
+    let mut t = [0.0f32; 256];
+    let mut i = 0;
+    while i < 256 {
+        t[i] = i as f32;
+        i += 1;
+    }
+    t
+};
 
 /// Adding this to a double of magnitude below 2^51 rounds it to an integer,
 /// which then stands in the low bits of the sum's mantissa.
