@@ -6,7 +6,7 @@ use std::path::{Path, PathBuf};
 use anyhow::{bail, Context, Result};
 use cataglyph_core::dataset::{Dataset, DatasetEntry, DatasetInfo, ENTRIES_FILE, INFO_FILE};
 use cataglyph_core::{Feature, Pose2, Signature};
-use cataglyph_features::{DetectorKind, Extractor, GrayImage, Region};
+use cataglyph_features::{DetectorKind, Extractor, GrayImage, Region, RegionOrientation};
 use cataglyph_localize::vocabulary::{VocabularyConfig, FORMAT};
 use cataglyph_localize::{Duplicates, PlaceRecognizer, RecognizerConfig};
 use cataglyph_map::export::{write_json, MapSummary};
@@ -79,6 +79,11 @@ pub struct BuildArgs {
     /// (`RecognizerConfig::duplicates`), so the map is smaller and loses nothing.
     #[arg(long)]
     keep_duplicates: bool,
+    /// How MSER regions are turned for their descriptors: radial (in a mirror
+    /// image, away from its centre, so a place is recognised at any heading)
+    /// or upright (as in the image; the two agree for panoramas).
+    #[arg(long, default_value = "radial")]
+    orientation: RegionOrientation,
     /// Worker threads for the feature extraction (default: all cores).
     #[arg(long)]
     threads: Option<usize>,
@@ -307,7 +312,10 @@ fn build(args: &BuildArgs) -> Result<()> {
             );
         }
     }
-    let extractor = Extractor::new(args.detector);
+    let extractor = Extractor {
+        orientation: args.orientation,
+        ..Extractor::new(args.detector)
+    };
     let vocabulary = vocabulary_config(args.vocabulary_words);
     let heights: Vec<f64> = ds.entries.iter().map(|e| e.z).collect();
     let camera_height =

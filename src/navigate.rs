@@ -46,17 +46,22 @@ pub struct NavigateArgs {
     /// The robot: `sim[:WORLD]` (the simulated robot in a rendered world;
     /// WORLD defaults to the map's), `sim-p2os[:WORLD]` (the P2OS driver
     /// talking to the Pioneer simulator over a pseudo-terminal), or the
-    /// robot: `p2os:DEVICE` or `tcp://HOST:PORT` (with --ptu and --camera).
+    /// robot: `p2os:DEVICE` or `tcp://HOST:PORT` (with --camera, and --ptu
+    /// with --focal for a camera on a pan-tilt unit).
     #[arg(long, default_value = "sim")]
     robot: String,
-    /// The pan-tilt unit's serial device or tcp://HOST:PORT (the robot).
+    /// The pan-tilt unit's serial device or tcp://HOST:PORT (the robot): its
+    /// camera sweeps round and the views are stitched. Without it the camera
+    /// takes whole panoramas itself, in the map's image geometry (a camera
+    /// under a mirror).
     #[arg(long)]
     ptu: Option<String>,
-    /// The camera on the pan-tilt unit: a device number, a video file or a
-    /// GStreamer pipeline (the robot).
+    /// The robot's camera: a device number, a video file or a GStreamer
+    /// pipeline (the robot).
     #[arg(long)]
     camera: Option<String>,
-    /// The camera's focal length in pixels (the robot).
+    /// The focal length in pixels of the camera on the pan-tilt unit (the
+    /// robot, with --ptu).
     #[arg(long)]
     focal: Option<f64>,
     /// Where the simulated robot starts: X,Y,HEADING (metres, degrees);
@@ -305,34 +310,29 @@ fn sim_world(name: Option<String>, camera: &MapCamera) -> Result<(World, Option<
     load_world(&name)
 }
 
-/// The simulated panoramic camera that takes the map's panoramas, as the
-/// loop's panorama source.
+/// The image geometry of the map's panoramas, which the robot's panoramic
+/// camera must take.
+fn map_geometry(camera: &MapCamera) -> Result<ImageGeometry> {
+    camera
+        .geometry
+        .clone()
+        .context("the map does not record its image geometry")
+}
+
+/// The simulated panoramic camera that takes the map's panoramas (a
+/// cylinder, or a camera under a mirror), as the loop's panorama source.
 fn sim_camera(
     world: &World,
     dir: Option<&std::path::Path>,
     camera: &MapCamera,
     truth: PoseSource,
 ) -> Result<PanoramicCamera> {
-    let geometry = camera
-        .geometry
-        .clone()
-        .context("the map does not record its image geometry")?;
-    let ImageGeometry::Cylindrical {
-        width, rows, focal, ..
-    } = geometry
-    else {
-        bail!("the map's panoramas are not cylindrical; the simulated camera renders cylindrical panoramas only");
-    };
+    let geometry = map_geometry(camera)?;
     let config = PanoramaCameraConfig {
-        width,
-        rows,
-        vfov: 2.0 * (f64::from(rows) / 2.0 / focal).atan(),
         camera_height: camera.camera_height.unwrap_or(1.0),
+        lens: Some(geometry.clone()),
         ..PanoramaCameraConfig::default()
     };
-    if config.geometry()? != geometry {
-        bail!("the map's cylindrical geometry is not one the simulated camera renders (its horizon is off the centre row)");
-    }
     let scene = Arc::new(scene_of(world, dir)?);
     let lens = SimPanoramaCamera::new(scene, truth, config)?;
     Ok(PanoramicCamera::new(
@@ -453,12 +453,24 @@ async fn run_sim_p2os(
 
 async fn run_robot(job: &Job<'_>, device: &str, printer: Observer<'static>) -> Result<Outcome> {
     let (args, camera) = (job.args, job.camera);
-    let (Some(ptu), Some(cam), Some(focal)) = (&args.ptu, &args.camera, args.focal) else {
-        bail!("the robot needs --ptu DEVICE, --camera SOURCE and --focal PIXELS");
+    let Some(cam) = &args.camera else {
+        bail!("the robot needs --camera SOURCE (and --ptu DEVICE with --focal PIXELS for a camera on a pan-tilt unit)");
     };
-    if !(focal.is_finite() && focal > 0.0) {
-        bail!("--focal must be positive pixels");
+    // How panoramas are taken: a sweep of the camera on the pan-tilt unit, or
+    // whole from one frame, in the map's geometry (known before anything moves).
+    enum Lens<'a> {
+        Sweep(&'a str, f64),
+        Whole(ImageGeometry),
     }
+    let lens = match (&args.ptu, args.focal) {
+        (Some(ptu), Some(focal)) if focal.is_finite() && focal > 0.0 => Lens::Sweep(ptu, focal),
+        (Some(_), Some(_)) => bail!("--focal must be positive pixels"),
+        (Some(_), None) => bail!("a camera on a pan-tilt unit needs --focal PIXELS"),
+        (None, Some(_)) => {
+            bail!("--focal is the focal length of the camera on the pan-tilt unit: give --ptu too")
+        }
+        (None, None) => Lens::Whole(map_geometry(camera)?),
+    };
     let robot = Arc::new(
         P2osRobot::connect(
             device,
@@ -469,28 +481,48 @@ async fn run_robot(job: &Job<'_>, device: &str, printer: Observer<'static>) -> R
         )
         .await?,
     );
-    let ptu = Ptu46::connect(ptu, PtuConfig::default()).await?;
     let mut cam = OpenCvCamera::open(CameraSource::parse(cam), CameraConfig::default()).await?;
-    let first = cam.capture().await?;
-    let pinhole = Pinhole::new(first.width, first.height, focal)?;
-    // Views a third overlapping, all around.
-    let fov = 2.0 * (f64::from(first.width) / 2.0 / focal).atan();
-    let views = (std::f64::consts::TAU / (fov * 2.0 / 3.0)).ceil() as usize;
-    let base: Arc<dyn MobileBase> = robot.clone();
-    let mut source = SweepSource::new(
-        Box::new(ptu),
-        Box::new(cam),
-        Some(base),
-        SweepPlan {
-            views,
-            ..SweepPlan::default()
-        },
-        pinhole,
-        camera.extractor,
-    );
+    let mut source: Box<dyn PanoramaSource> = match lens {
+        Lens::Sweep(ptu, focal) => {
+            let ptu = Ptu46::connect(ptu, PtuConfig::default()).await?;
+            let first = cam.capture().await?;
+            let pinhole = Pinhole::new(first.width, first.height, focal)?;
+            // Views a third overlapping, all around.
+            let fov = 2.0 * (f64::from(first.width) / 2.0 / focal).atan();
+            let views = (std::f64::consts::TAU / (fov * 2.0 / 3.0)).ceil() as usize;
+            let base: Arc<dyn MobileBase> = robot.clone();
+            Box::new(SweepSource::new(
+                Box::new(ptu),
+                Box::new(cam),
+                Some(base),
+                SweepPlan {
+                    views,
+                    ..SweepPlan::default()
+                },
+                pinhole,
+                camera.extractor,
+            ))
+        }
+        Lens::Whole(geometry) => {
+            let first = cam.capture().await?;
+            let (w, h) = geometry.size();
+            if (first.width, first.height) != (w, h) {
+                bail!(
+                    "the camera gives {} x {} frames; the map's panoramas are {w} x {h}",
+                    first.width,
+                    first.height
+                );
+            }
+            Box::new(PanoramicCamera::new(
+                Box::new(cam),
+                geometry,
+                camera.extractor,
+            ))
+        }
+    };
     let r = robot.clone();
     let (trajectory, observer) = recording(printer, move || r.state().pose);
-    let result = navigate(job, robot.as_ref(), &mut source, observer).await;
+    let result = navigate(job, robot.as_ref(), source.as_mut(), observer).await;
     let _ = robot.shutdown().await;
     let trajectory = trajectory.lock().expect("trajectory").clone();
     Ok(Outcome {

@@ -59,6 +59,59 @@ fn a_short_navigation_prints_its_summary_trace_and_plot() {
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
+/// A robot with a camera under a mirror: a map built from rendered mirror
+/// images of `vardy-lab` (its 480 x 480 ring images), and the simulated robot,
+/// started turned away from the map's heading, taking the same ring images.
+#[test]
+fn a_mirror_camera_navigates_on_a_map_of_mirror_images() {
+    let dir = temp("navigate-mirror");
+    let (grid, map) = (dir.join("grid"), dir.join("mirror.sqlite"));
+    let (grid, map) = (grid.to_str().unwrap(), map.to_str().unwrap());
+    ok(&cataglyph(&[
+        "render",
+        "grid",
+        "--world",
+        "vardy-lab",
+        "--nx",
+        "3",
+        "--ny",
+        "3",
+        "--spacing",
+        "0.9",
+        "--origin",
+        "1.35,1.2",
+        "--mirror",
+        "--out",
+        grid,
+    ]));
+    ok(&cataglyph(&[
+        "map",
+        "build",
+        "--dataset",
+        grid,
+        "--out",
+        map,
+        "--detector",
+        "mser",
+    ]));
+    let out = cataglyph(&[
+        "navigate",
+        "--map",
+        map,
+        "--goal",
+        "2_2",
+        "--start",
+        "1.5,1.3,30",
+        "--json",
+    ]);
+    ok(&out);
+    let summary: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(summary["reached"], true, "{summary}");
+    let d = summary["final_distance_m"].as_f64().unwrap();
+    assert!(d < 0.3, "{d}");
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
 #[test]
 fn bad_input_is_one_error_line() {
     one_line_error(&["navigate", "--map", MAP, "--goal", "9_9"], "9_9");
@@ -95,18 +148,24 @@ fn bad_input_is_one_error_line() {
         ],
         "start",
     );
-    // The robot needs its pan-tilt unit and camera.
+    // The robot needs its camera; a focal length belongs to a camera on a
+    // pan-tilt unit, and such a camera needs one. All before anything connects.
+    let robot = [
+        "navigate",
+        "--map",
+        MAP,
+        "--goal",
+        "1_2",
+        "--robot",
+        "p2os:/dev/null",
+    ];
+    one_line_error(&robot, "--camera");
+    let with = |extra: &[&'static str]| [&robot[..], extra].concat();
+    one_line_error(&with(&["--camera", "0", "--focal", "500"]), "--ptu");
+    one_line_error(&with(&["--camera", "0", "--ptu", "/dev/null"]), "--focal");
     one_line_error(
-        &[
-            "navigate",
-            "--map",
-            MAP,
-            "--goal",
-            "1_2",
-            "--robot",
-            "p2os:/dev/null",
-        ],
-        "--ptu",
+        &with(&["--camera", "0", "--ptu", "/dev/null", "--focal=-3"]),
+        "--focal",
     );
 }
 

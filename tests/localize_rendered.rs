@@ -13,6 +13,12 @@
 //! `cargo test --test localize_rendered -- --nocapture` prints every query,
 //! the share and the heading errors; `-- --ignored --nocapture` runs the same
 //! queries under the other lighting variants of docs/localization.md.
+//!
+//! The same experiment with a camera under a mirror: a map that `map build`
+//! makes of rendered `vardy-lab` ring images, once with each orientation of
+//! the MSER descriptors, and queries at random headings.
+mod common;
+
 use std::f64::consts::PI;
 use std::path::PathBuf;
 
@@ -30,10 +36,21 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
 
-const NX: u32 = 4;
-const NY: u32 = 9;
-const SPACING: f64 = 1.0;
-const ORIGIN: [f64; 2] = [6.25, 1.0];
+/// A grid of places: its size, spacing and first place.
+struct Grid {
+    nx: u32,
+    ny: u32,
+    spacing: f64,
+    origin: [f64; 2],
+}
+
+/// The grid of the bundled `maps/robot-lab.sqlite`.
+const LAB_GRID: Grid = Grid {
+    nx: 4,
+    ny: 9,
+    spacing: 1.0,
+    origin: [6.25, 1.0],
+};
 const QUERIES: usize = 40;
 
 fn scene(world: &World) -> Scene {
@@ -49,8 +66,11 @@ struct LabMap {
 }
 
 fn lab_map() -> LabMap {
-    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("maps/robot-lab.sqlite");
-    let map = Map::open(&path).expect("the bundled map maps/robot-lab.sqlite");
+    open_map(&PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("maps/robot-lab.sqlite"))
+}
+
+fn open_map(path: &std::path::Path) -> LabMap {
+    let map = Map::open(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
     let camera = MapCamera::of(map.provenance()).unwrap();
     let geometry = camera.geometry.clone().expect("the map records its camera");
     let recognizer = recognizer(&map, RecognizerConfig::default()).unwrap();
@@ -108,16 +128,17 @@ impl Outcome {
     }
 }
 
-/// Localises the 40 seeded queries rendered in `world` against `lab`.
-fn queries(lab: &LabMap, world: &World, verbose: bool) -> Outcome {
+/// Localises the 40 seeded queries rendered in `world` over `grid` against `lab`.
+fn queries(lab: &LabMap, grid: &Grid, world: &World, verbose: bool) -> Outcome {
     let map = &lab.map;
     let graph = PlaceGraph::of(map);
     let lit = scene(world);
     let mut rng = ChaCha8Rng::seed_from_u64(6);
     let mut poses = Vec::new();
     while poses.len() < QUERIES {
-        let x = rng.gen_range(ORIGIN[0]..=ORIGIN[0] + f64::from(NX - 1) * SPACING);
-        let y = rng.gen_range(ORIGIN[1]..=ORIGIN[1] + f64::from(NY - 1) * SPACING);
+        let [x0, y0] = grid.origin;
+        let x = rng.gen_range(x0..=x0 + f64::from(grid.nx - 1) * grid.spacing);
+        let y = rng.gen_range(y0..=y0 + f64::from(grid.ny - 1) * grid.spacing);
         let pose = Pose2::new(x, y, rng.gen_range(-PI..PI));
         let between = map
             .places()
@@ -224,7 +245,7 @@ fn robot_lab_queries_under_dimmed_light_find_their_place() {
             ..world.lighting
         },
     );
-    let outcome = queries(&lab, &dim, true);
+    let outcome = queries(&lab, &LAB_GRID, &dim, true);
     assert!(
         outcome.share() >= 0.95,
         "{} of {QUERIES} localised at the nearest place or a neighbour",
@@ -280,6 +301,65 @@ fn robot_lab_queries_under_other_lights() {
             },
         ),
     ] {
-        queries(&lab, &relit(&world, name, lighting), false);
+        queries(&lab, &LAB_GRID, &relit(&world, name, lighting), false);
     }
+}
+
+/// The mirror map's grid: 4 x 6 places at 0.9 m on `vardy-lab`'s free floor.
+const MIRROR_GRID: Grid = Grid {
+    nx: 4,
+    ny: 6,
+    spacing: 0.9,
+    origin: [1.35, 1.2],
+};
+
+/// A camera under a mirror turns its ring image with the robot. With the MSER
+/// regions described along the radial direction (the default) the queries at
+/// random headings find their place as the panoramas do; described upright
+/// (`map build --orientation upright`), most are not localised at all.
+#[test]
+fn mirror_queries_at_any_heading_find_their_place() {
+    let dir = common::temp("localize-mirror");
+    let grid = dir.join("grid");
+    let g = &MIRROR_GRID;
+    let (nx, ny, spacing) = (g.nx.to_string(), g.ny.to_string(), g.spacing.to_string());
+    let origin = format!("{},{}", g.origin[0], g.origin[1]);
+    common::ok(&common::cataglyph(&[
+        "render",
+        "grid",
+        "--world",
+        "vardy-lab",
+        "--nx",
+        &nx,
+        "--ny",
+        &ny,
+        "--spacing",
+        &spacing,
+        "--origin",
+        &origin,
+        "--mirror",
+        "--out",
+        grid.to_str().unwrap(),
+    ]));
+    let world = presets::load("vardy-lab").unwrap();
+    let mut shares = Vec::new();
+    for orientation in ["radial", "upright"] {
+        let map = dir.join(format!("{orientation}.sqlite"));
+        common::ok(&common::cataglyph(&[
+            "map",
+            "build",
+            "--dataset",
+            grid.to_str().unwrap(),
+            "--out",
+            map.to_str().unwrap(),
+            "--orientation",
+            orientation,
+        ]));
+        let mut w = world.clone();
+        w.name = format!("vardy-lab, descriptors {orientation}");
+        shares.push(queries(&open_map(&map), g, &w, true).share());
+    }
+    std::fs::remove_dir_all(&dir).unwrap();
+    assert!(shares[0] >= 0.95, "radial: {} localised", shares[0]);
+    assert!(shares[1] <= 0.5, "upright: {} localised", shares[1]);
 }

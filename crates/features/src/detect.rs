@@ -131,7 +131,10 @@ pub struct Region {
     pub moments: [f64; 3],
     /// Diameter of the patch the descriptor describes, pixels.
     pub size: f64,
-    /// Dominant orientation in degrees (DoG); `None` for MSER, described upright.
+    /// Orientation in degrees, OpenCV's keypoint convention: the dominant
+    /// gradient direction (DoG), or for MSER the direction away from the
+    /// centre of a mirror image ([`crate::RegionOrientation::Radial`]); `None`:
+    /// described upright.
     pub angle: Option<f64>,
     /// Detector response (DoG contrast; 0 for MSER).
     pub response: f64,
@@ -331,11 +334,13 @@ impl Detector {
 
     /// The regions of an 8-bit grey matrix with their SIFT descriptors: DoG
     /// detects and describes in one pass (OpenCV's own), MSER regions are
-    /// described upright at their equivalent diameter. Regions whose descriptor
-    /// OpenCV cannot compute come back with `None`.
+    /// described at their equivalent diameter, turned by the angle `orient`
+    /// gives them (upright for `None`). Regions whose descriptor OpenCV cannot
+    /// compute come back with `None`.
     pub(crate) fn described(
         &self,
         mat: &Mat,
+        orient: impl Fn(&Region) -> Option<f64>,
     ) -> Result<Vec<(Region, Option<Descriptor>)>, FeatureError> {
         let mut sift = self.sift()?;
         let mut kps = Vector::<KeyPoint>::new();
@@ -361,7 +366,10 @@ impl Detector {
                 return Ok(out);
             }
             DetectorKind::Mser => {
-                let regions = self.regions(mat)?;
+                let mut regions = self.regions(mat)?;
+                for r in &mut regions {
+                    r.angle = orient(r);
+                }
                 for (i, r) in regions.iter().enumerate() {
                     kps.push(r.keypoint(i, &self.dog)?);
                 }

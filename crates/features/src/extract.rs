@@ -18,6 +18,47 @@ pub struct Extractor {
     pub seam_padding: u32,
     /// Compute SIFT descriptors (localisation needs them; homing does not).
     pub descriptors: bool,
+    /// How MSER regions, which have no orientation of their own, are turned
+    /// for their descriptors. Missing in a stored extractor (a map built
+    /// before there was a choice): upright, as those maps were built.
+    #[serde(default = "RegionOrientation::upright")]
+    pub orientation: RegionOrientation,
+}
+
+/// How a region without an orientation of its own (MSER) is turned before
+/// its SIFT descriptor is computed.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum RegionOrientation {
+    /// Upright in the image. A panorama turns with the robot by a shift, so an
+    /// upright descriptor stays the same.
+    Upright,
+    /// In a mirror image, along the direction away from the image's centre;
+    /// upright in any other geometry. A mirror image turns with the robot
+    /// about its centre, and an upright descriptor would turn with it (a
+    /// place seen at another heading would not be recognised); the radial
+    /// direction turns along, so the descriptor stays the same.
+    #[default]
+    Radial,
+}
+
+impl RegionOrientation {
+    fn upright() -> Self {
+        Self::Upright
+    }
+}
+
+impl std::str::FromStr for RegionOrientation {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        match s {
+            "radial" => Ok(Self::Radial),
+            "upright" => Ok(Self::Upright),
+            other => Err(format!(
+                "unknown orientation '{other}': expected radial or upright"
+            )),
+        }
+    }
 }
 
 impl Extractor {
@@ -31,6 +72,7 @@ impl Extractor {
             detector: Detector::new(kind),
             seam_padding: Self::DEFAULT_SEAM_PADDING,
             descriptors: true,
+            orientation: RegionOrientation::default(),
         }
     }
 
@@ -112,7 +154,7 @@ impl Extractor {
         let run = |mat: &opencv::core::Mat| -> Result<Vec<(Region, Option<cataglyph_core::Descriptor>)>, FeatureError> {
             let plain = |r: Vec<Region>| r.into_iter().map(|r| (r, None)).collect();
             Ok(match output {
-                Output::Described => self.detector.described(mat)?,
+                Output::Described => self.detector.described(mat, |r| self.orient(geometry, r))?,
                 Output::Regions => plain(self.detector.regions(mat)?),
             })
         };
@@ -127,6 +169,31 @@ impl Extractor {
             .map(|(r, d)| (r.shifted(-pad), d))
             .filter(|(r, _)| r.x >= -0.5 && r.x < width - 0.5)
             .collect())
+    }
+}
+
+impl Extractor {
+    /// The angle (OpenCV's keypoint convention, degrees) that an MSER region
+    /// at its place in an image of `geometry` is described at.
+    fn orient(&self, geometry: &ImageGeometry, r: &Region) -> Option<f64> {
+        match (self.orientation, geometry) {
+            (
+                RegionOrientation::Radial,
+                ImageGeometry::Mirror {
+                    center_x, center_y, ..
+                },
+            ) => {
+                // OpenCV measures a keypoint's angle from the x axis towards
+                // increasing rows (clockwise as the image is shown).
+                Some(
+                    (r.y - center_y)
+                        .atan2(r.x - center_x)
+                        .to_degrees()
+                        .rem_euclid(360.0),
+                )
+            }
+            _ => None,
+        }
     }
 }
 
@@ -161,4 +228,22 @@ fn angular_size(g: &ImageGeometry, r: &Region) -> f64 {
         )
     })
     .unwrap_or(0.0)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_stored_extractor_without_an_orientation_was_upright() {
+        let new = Extractor::new(DetectorKind::Mser);
+        assert_eq!(new.orientation, RegionOrientation::Radial);
+        let mut json = serde_json::to_value(new).unwrap();
+        assert_eq!(json["orientation"], "radial");
+        let back: Extractor = serde_json::from_value(json.clone()).unwrap();
+        assert_eq!(back, new);
+        json.as_object_mut().unwrap().remove("orientation");
+        let old: Extractor = serde_json::from_value(json).unwrap();
+        assert_eq!(old.orientation, RegionOrientation::Upright);
+    }
 }

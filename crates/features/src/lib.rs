@@ -22,7 +22,7 @@ pub mod repeatability;
 
 pub use detect::{Detector, DetectorKind, DogParams, MserParams, Region};
 pub use draw::draw_regions;
-pub use extract::Extractor;
+pub use extract::{Extractor, RegionOrientation};
 pub use image::GrayImage;
 
 /// What can go wrong finding features.

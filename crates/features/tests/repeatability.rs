@@ -36,6 +36,7 @@ fn mser_and_dog_on_graffiti() {
             detector: Detector::new(kind),
             seam_padding: 0,
             descriptors: false,
+            ..Extractor::new(kind)
         };
         let ra = ex.regions(&a, &plain(&a)).unwrap();
         let rb = ex.regions(&b, &plain(&b)).unwrap();

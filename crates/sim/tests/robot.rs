@@ -429,6 +429,52 @@ fn the_panorama_camera_renders_the_scene_at_the_true_pose() {
     assert_eq!(second.data, expected(&r.truth()));
 }
 
+/// A camera under a mirror: its frames are the ring images of its lens, and a
+/// lens the renderer refuses is refused when the camera is made.
+#[test]
+fn a_mirror_lens_takes_ring_images() {
+    let scene = lab_scene();
+    let r = robot(Pose2::new(6.0, 3.0, 0.4), SimRobotConfig::default());
+    let ring = ImageGeometry::Mirror {
+        width: 120,
+        height: 120,
+        center_x: 59.5,
+        center_y: 59.5,
+        inner_radius: 10.0,
+        outer_radius: 58.0,
+        inner_elevation_deg: -45.0,
+        outer_elevation_deg: 30.0,
+    };
+    let cfg = PanoramaCameraConfig {
+        lens: Some(ring.clone()),
+        supersample: Supersample::new(1).unwrap(),
+        ..PanoramaCameraConfig::default()
+    };
+    let mut cam = SimPanoramaCamera::new(scene.clone(), r.truth_source(), cfg.clone()).unwrap();
+    assert_eq!(cam.geometry(), &ring);
+    let f = block_on(cam.capture()).unwrap();
+    assert_eq!((f.width, f.height), (120, 120));
+    let expected = scene
+        .render_panorama(&r.truth(), 1.0, &ring, cfg.supersample)
+        .unwrap();
+    assert_eq!(f.data, expected.into_raw());
+    let bad = PanoramaCameraConfig {
+        lens: Some(ImageGeometry::Mirror {
+            width: 120,
+            height: 120,
+            center_x: 59.5,
+            center_y: 59.5,
+            inner_radius: 10.0,
+            outer_radius: 5.0,
+            inner_elevation_deg: -45.0,
+            outer_elevation_deg: 30.0,
+        }),
+        ..cfg
+    };
+    let e = SimPanoramaCamera::new(scene, r.truth_source(), bad).unwrap_err();
+    assert!(e.to_string().contains("radi"), "{e}");
+}
+
 #[test]
 fn the_default_panorama_matches_the_rendered_grids() {
     let r = robot(Pose2::new(6.0, 3.0, 0.0), SimRobotConfig::default());

@@ -1,5 +1,5 @@
-//! The simulated cameras: the cylindrical panorama camera and the pinhole
-//! camera on a PTU-46, both rendering the textured world at the robot's true
+//! The simulated cameras: the panoramic camera (cylindrical, or under a
+//! mirror) and the pinhole camera on a PTU-46, both rendering the textured world at the robot's true
 //! pose, behind [`Camera`] and [`PanTilt`].
 //!
 //! Rendering runs on the calling thread (and rayon's pool) inside `capture`:
@@ -63,6 +63,11 @@ pub struct PanoramaCameraConfig {
     pub supersample: Supersample,
     /// Start with black frames (see [`BlackFrames`]).
     pub black_frames: bool,
+    /// Another lens than the cylinder of `width`, `rows` and `vfov`, which
+    /// are then not used: any geometry the renderer takes, such as a camera
+    /// under a mirror ([`ImageGeometry::Mirror`]), whose frames are ring
+    /// images. `None` (the default): the cylinder.
+    pub lens: Option<ImageGeometry>,
 }
 
 impl Default for PanoramaCameraConfig {
@@ -74,14 +79,21 @@ impl Default for PanoramaCameraConfig {
             camera_height: 1.0,
             supersample: Supersample::DEFAULT,
             black_frames: false,
+            lens: None,
         }
     }
 }
 
 impl PanoramaCameraConfig {
-    /// The image geometry of its panoramas: cylindrical, column 0 along the
-    /// robot's heading, azimuth decreasing with the column.
+    /// The image geometry of its panoramas: `lens` if given, else
+    /// cylindrical, column 0 along the robot's heading, azimuth decreasing with
+    /// the column.
     pub fn geometry(&self) -> Result<ImageGeometry, SimRobotError> {
+        if let Some(g) = &self.lens {
+            g.validate()
+                .map_err(|e| SimRobotError::Config(e.to_string()))?;
+            return Ok(g.clone());
+        }
         if !(self.vfov > 0.0 && self.vfov < PI) {
             return Err(SimRobotError::Config(format!(
                 "vertical field of view {} degrees must be above 0 and below 180",
@@ -131,8 +143,9 @@ fn camera_error(what: &str, pose: &Pose2, e: RenderError) -> RobotError {
     ))
 }
 
-/// A panoramic camera on the robot: each frame is the cylindrical panorama of
-/// the scene at the true pose (column 0 along the heading), grey.
+/// A panoramic camera on the robot: each frame is the panorama of the scene at
+/// the true pose (column 0, or the mirror's reference direction, along the
+/// heading), grey: cylindrical, or what its configured lens sees.
 pub struct SimPanoramaCamera {
     scene: Arc<Scene>,
     pose: PoseSource,
