@@ -287,7 +287,8 @@ impl Scene {
                             .map(|d| d.display().to_string())
                             .collect();
                         tex_err(format!(
-                            "not found (looked in: {})",
+                            "not found (looked in: {}; the data folder is $CATAGLYPH_DATA, \
+                             or shared/data beside the checkout, found from the current folder up)",
                             if dirs.is_empty() {
                                 "nowhere".into()
                             } else {
