@@ -2,7 +2,7 @@
 //! from a rendered grid, and its answers to bad input.
 mod common;
 
-use common::{cataglyph, ok, one_line_error, small_room_grid, temp};
+use common::{cataglyph, map_build, ok, one_line_error, small_room_grid, temp};
 
 use std::path::{Path, PathBuf};
 
@@ -11,14 +11,7 @@ use std::path::{Path, PathBuf};
 fn room_map(dir: &Path) -> PathBuf {
     let grid = small_room_grid(dir);
     let map = dir.join("room.sqlite");
-    ok(&cataglyph(&[
-        "map",
-        "build",
-        "--dataset",
-        grid.to_str().unwrap(),
-        "--out",
-        map.to_str().unwrap(),
-    ]));
+    ok(&map_build(&grid, &map, &[]));
     map
 }
 

@@ -2,7 +2,7 @@
 //! through the library, and on files that are not maps.
 mod common;
 
-use common::{cataglyph, ok, one_line_error, small_room_grid, temp};
+use common::{cataglyph, map_build, ok, one_line_error, small_room_grid, temp};
 
 use std::path::PathBuf;
 
@@ -163,18 +163,7 @@ fn build_makes_a_map_of_a_rendered_grid() {
     let dir = temp("build");
     let grid = small_room_grid(&dir);
     let map = dir.join("room.sqlite");
-    let build = |out: &std::path::Path, extra: &[&str]| {
-        let mut args = vec![
-            "map",
-            "build",
-            "--dataset",
-            grid.to_str().unwrap(),
-            "--out",
-            out.to_str().unwrap(),
-        ];
-        args.extend_from_slice(extra);
-        cataglyph(&args)
-    };
+    let build = |out: &std::path::Path, extra: &[&str]| map_build(&grid, out, extra);
     let o = build(&map, &[]);
     ok(&o);
     assert!(o.stdout.is_empty());

@@ -6,7 +6,7 @@ mod common;
 use std::io::{BufRead, BufReader};
 use std::process::{Command, Stdio};
 
-use common::{cataglyph, ok, one_line_error, temp};
+use common::{cataglyph, map_build, mirror_grid, ok, one_line_error, temp};
 
 const MAP: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/maps/robot-lab.sqlite");
 
@@ -65,35 +65,9 @@ fn a_short_navigation_prints_its_summary_trace_and_plot() {
 #[test]
 fn a_mirror_camera_navigates_on_a_map_of_mirror_images() {
     let dir = temp("navigate-mirror");
-    let (grid, map) = (dir.join("grid"), dir.join("mirror.sqlite"));
-    let (grid, map) = (grid.to_str().unwrap(), map.to_str().unwrap());
-    ok(&cataglyph(&[
-        "render",
-        "grid",
-        "--world",
-        "vardy-lab",
-        "--nx",
-        "3",
-        "--ny",
-        "3",
-        "--spacing",
-        "0.9",
-        "--origin",
-        "1.35,1.2",
-        "--mirror",
-        "--out",
-        grid,
-    ]));
-    ok(&cataglyph(&[
-        "map",
-        "build",
-        "--dataset",
-        grid,
-        "--out",
-        map,
-        "--detector",
-        "mser",
-    ]));
+    let map = dir.join("mirror.sqlite");
+    ok(&map_build(&mirror_grid(&dir, 3, 3, 0.9), &map, &[]));
+    let map = map.to_str().unwrap();
     let out = cataglyph(&[
         "navigate",
         "--map",

@@ -305,7 +305,8 @@ fn robot_lab_queries_under_other_lights() {
     }
 }
 
-/// The mirror map's grid: 4 x 6 places at 0.9 m on `vardy-lab`'s free floor.
+/// The mirror map's grid: 4 x 6 places at 0.9 m on `vardy-lab`'s free floor, from
+/// the corner `common::mirror_grid` starts at.
 const MIRROR_GRID: Grid = Grid {
     nx: 4,
     ny: 6,
@@ -320,41 +321,17 @@ const MIRROR_GRID: Grid = Grid {
 #[test]
 fn mirror_queries_at_any_heading_find_their_place() {
     let dir = common::temp("localize-mirror");
-    let grid = dir.join("grid");
     let g = &MIRROR_GRID;
-    let (nx, ny, spacing) = (g.nx.to_string(), g.ny.to_string(), g.spacing.to_string());
-    let origin = format!("{},{}", g.origin[0], g.origin[1]);
-    common::ok(&common::cataglyph(&[
-        "render",
-        "grid",
-        "--world",
-        "vardy-lab",
-        "--nx",
-        &nx,
-        "--ny",
-        &ny,
-        "--spacing",
-        &spacing,
-        "--origin",
-        &origin,
-        "--mirror",
-        "--out",
-        grid.to_str().unwrap(),
-    ]));
+    let grid = common::mirror_grid(&dir, g.nx, g.ny, g.spacing);
     let world = presets::load("vardy-lab").unwrap();
     let mut shares = Vec::new();
     for orientation in ["radial", "upright"] {
         let map = dir.join(format!("{orientation}.sqlite"));
-        common::ok(&common::cataglyph(&[
-            "map",
-            "build",
-            "--dataset",
-            grid.to_str().unwrap(),
-            "--out",
-            map.to_str().unwrap(),
-            "--orientation",
-            orientation,
-        ]));
+        common::ok(&common::map_build(
+            &grid,
+            &map,
+            &["--orientation", orientation],
+        ));
         let mut w = world.clone();
         w.name = format!("vardy-lab, descriptors {orientation}");
         shares.push(queries(&open_map(&map), g, &w, true).share());

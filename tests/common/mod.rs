@@ -68,3 +68,43 @@ pub fn small_room_grid(dir: &std::path::Path) -> PathBuf {
     ok(&o);
     grid
 }
+
+/// Runs `map build` of the data set `grid` into `out`, with `extra` arguments.
+pub fn map_build(grid: &std::path::Path, out: &std::path::Path, extra: &[&str]) -> Output {
+    let mut args = vec![
+        "map",
+        "build",
+        "--dataset",
+        grid.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ];
+    args.extend_from_slice(extra);
+    cataglyph(&args)
+}
+
+/// Renders `vardy-lab`'s 480 x 480 mirror ring images on an `nx` x `ny` grid
+/// at `spacing` metres from (1.35, 1.2), the corner of its free floor, into
+/// `dir/grid`.
+pub fn mirror_grid(dir: &std::path::Path, nx: u32, ny: u32, spacing: f64) -> PathBuf {
+    let grid = dir.join("grid");
+    let (nx, ny, spacing) = (nx.to_string(), ny.to_string(), spacing.to_string());
+    ok(&cataglyph(&[
+        "render",
+        "grid",
+        "--world",
+        "vardy-lab",
+        "--nx",
+        &nx,
+        "--ny",
+        &ny,
+        "--spacing",
+        &spacing,
+        "--origin",
+        "1.35,1.2",
+        "--mirror",
+        "--out",
+        grid.to_str().unwrap(),
+    ]));
+    grid
+}
