@@ -4,22 +4,31 @@
 # have two cores).
 
 APT_PACKAGES := libopencv-dev clang libclang-dev pkg-config
+# Real images the tests read (see crates/testdata): the graffiti and Leuven
+# pairs (opencv-doc), the real panoramas (stellarium-data). Without their
+# recommends: only the data is wanted, not the programs.
+TEST_APT_PACKAGES := opencv-doc stellarium-data
 SUDO := $(shell [ "$$(id -u)" -eq 0 ] || echo sudo)
 CARGO ?= cargo
 JOBS ?= 2
 
-.PHONY: run test deps build bench fmt clippy
+.PHONY: run test deps test-deps build bench fmt clippy check-maps
 
-deps:
+# $(call apt-install,PACKAGES,EXTRA_FLAGS): installs those not installed yet.
+define apt-install
 	@missing=""; \
-	for p in $(APT_PACKAGES); do \
+	for p in $(1); do \
 	  dpkg-query -W -f='$${Status}' $$p 2>/dev/null | grep -q "install ok installed" || missing="$$missing $$p"; \
 	done; \
 	if [ -n "$$missing" ]; then \
 	  echo "installing:$$missing"; \
 	  $(SUDO) apt-get update -q && \
-	  DEBIAN_FRONTEND=noninteractive $(SUDO) apt-get install -y -q $$missing; \
+	  DEBIAN_FRONTEND=noninteractive $(SUDO) apt-get install -y -q $(2) $$missing; \
 	fi
+endef
+
+deps:
+	$(call apt-install,$(APT_PACKAGES),)
 	@rustup component list --installed 2>/dev/null | grep -q clippy || rustup component add clippy rustfmt 2>/dev/null || true
 
 build: deps
@@ -31,12 +40,20 @@ build: deps
 run: build
 	./target/release/cataglyph navigate --map maps/robot-lab.sqlite --goal 3_8 --start 6.3,1.1,45 --plot target/navigate.svg
 
-test: deps
+test-deps: deps
+	$(call apt-install,$(TEST_APT_PACKAGES),--no-install-recommends)
+
+test: test-deps
 	$(CARGO) fmt --all -- --check
 	$(CARGO) clippy -j$(JOBS) --workspace --all-targets -- -D warnings
 	$(CARGO) test -j$(JOBS) --workspace
 
-bench: deps
+# Both bundled maps rebuilt from fresh renders in a scratch folder, checked
+# byte for byte against the committed ones.
+check-maps: build
+	scripts/rebuild-maps.sh
+
+bench: test-deps
 	$(CARGO) bench -j$(JOBS) --workspace
 
 fmt:

@@ -179,5 +179,15 @@ fn bad_input_is_one_clear_line() {
     for (args, word) in cases {
         one_line_error(args, word);
     }
+    // A folder without dataset.json: the OS error is said once.
+    let line = one_line_error(
+        &["eval", "homing", "--dataset", dir.to_str().unwrap()],
+        "dataset.json",
+    );
+    assert_eq!(
+        line.to_lowercase().matches("no such file").count(),
+        1,
+        "{line}"
+    );
     std::fs::remove_dir_all(dir).unwrap();
 }

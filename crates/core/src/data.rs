@@ -1,20 +1,8 @@
-//! Where the real image data lives: the folder named by `CATAGLYPH_DATA`, or the
-//! `shared/data` folder beside the checkout (found from the current directory
-//! upwards).
+//! The environment variable that names an override folder of real image data
+//! (textures for the renderer, images for the tests), laid out as
+//! `textures/`, `homography/`, `panoramas/`, ... Nothing needs it: the renderer's
+//! textures are bundled, and the tests find theirs where the project installs
+//! them (`cataglyph-testdata`).
 
-use std::path::PathBuf;
-
-/// The environment variable that names the data folder.
+/// The environment variable that names the override data folder.
 pub const DATA_ENV: &str = "CATAGLYPH_DATA";
-
-/// The data folder, if there is one: `$CATAGLYPH_DATA`, else the first
-/// `shared/data` found in the current directory or one of its ancestors.
-pub fn data_dir() -> Option<PathBuf> {
-    if let Some(d) = std::env::var_os(DATA_ENV) {
-        return Some(PathBuf::from(d));
-    }
-    let cwd = std::env::current_dir().ok()?;
-    cwd.ancestors()
-        .map(|a| a.join("shared").join("data"))
-        .find(|p| p.is_dir())
-}

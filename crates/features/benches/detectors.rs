@@ -10,11 +10,7 @@ use opencv::features2d::{MSER, SIFT};
 use opencv::prelude::*;
 
 fn bench(c: &mut Criterion) {
-    let Some(data) = cataglyph_core::data::data_dir() else {
-        eprintln!("no data folder: set CATAGLYPH_DATA");
-        return;
-    };
-    let path = data.join("panoramas/grossmugl/grossmugl.png");
+    let path = cataglyph_testdata::path("panoramas/grossmugl/grossmugl.png");
     let mat = opencv::imgcodecs::imread(&path, opencv::imgcodecs::IMREAD_GRAYSCALE).unwrap();
     let img = GrayImage::load(&path).unwrap();
     let geometry = ImageGeometry::Equirectangular {

@@ -9,16 +9,18 @@ use opencv::prelude::*;
 
 #[test]
 fn mser_and_dog_on_graffiti() {
-    let dir = cataglyph_core::data::data_dir()
-        .expect("the data folder (CATAGLYPH_DATA)")
-        .join("homography");
-    let mut fs =
-        FileStorage::new(dir.join("H1to3p.xml"), FileStorage_Mode::READ as i32, "").unwrap();
+    let data = cataglyph_testdata::path;
+    let mut fs = FileStorage::new(
+        data("homography/H1to3p.xml"),
+        FileStorage_Mode::READ as i32,
+        "",
+    )
+    .unwrap();
     let h: Mat = fs.get("H13").unwrap().mat().unwrap();
     fs.release().unwrap();
     let h = Matrix3::from_fn(|r, c| *h.at_2d::<f64>(r as i32, c as i32).unwrap());
-    let a = GrayImage::load(&dir.join("graf1.png")).unwrap();
-    let b = GrayImage::load(&dir.join("graf3.png")).unwrap();
+    let a = GrayImage::load(&data("homography/graf1.png")).unwrap();
+    let b = GrayImage::load(&data("homography/graf3.png")).unwrap();
     // Plain photographs: a geometry of the right size, no seam.
     let plain = |img: &GrayImage| ImageGeometry::Mirror {
         width: img.width(),

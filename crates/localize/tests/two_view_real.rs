@@ -162,24 +162,13 @@ fn opencv_pose(
 
 #[test]
 fn eight_point_ransac_agrees_with_opencv_on_the_leuven_pair() {
-    let Some(data) = cataglyph_core::data::data_dir() else {
-        eprintln!(
-            "SKIPPED two_view_real: no data folder (set CATAGLYPH_DATA or put shared/data \
-             in an ancestor of the working directory)"
-        );
-        return;
-    };
-    let dir = data.join("two-view");
-    if !dir.is_dir() {
-        eprintln!("SKIPPED two_view_real: {} not found", dir.display());
-        return;
-    }
-    let k = camera_matrix(&dir.join("essential_mat_data.txt"));
+    let data = cataglyph_testdata::path;
+    let k = camera_matrix(&data("two-view/essential_mat_data.txt"));
     let k_inv = k.try_inverse().expect("an invertible K");
     let focal = 0.5 * (k[(0, 0)] + k[(1, 1)]);
 
-    let (points_a, set_a) = sift(&dir.join("leuvenA.jpg"));
-    let (points_b, set_b) = sift(&dir.join("leuvenB.jpg"));
+    let (points_a, set_a) = sift(&data("two-view/leuvenA.jpg"));
+    let (points_b, set_b) = sift(&data("two-view/leuvenB.jpg"));
     let matches = match_descriptors(&set_a, &set_b, &MatchConfig::default());
     eprintln!(
         "SIFT: {} and {} keypoints, {} matches (ratio 0.8, mutual)",

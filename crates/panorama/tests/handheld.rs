@@ -13,7 +13,8 @@ use cataglyph_panorama::{stitch, Gray, Pinhole, StitchOptions};
 use common::*;
 
 /// (folder, files, downscale, focal in pixels after the downscale, whether
-/// the correlation can check the seams). The halfdome set is two rows of a
+/// the correlation can check the seams). The DFM_4209 files are the originals
+/// downscaled by 4 (`Gray::downscaled`), as bundled. The halfdome set is two rows of a
 /// sweep (51 overlapping pairs of 14 images); the stitcher takes one row, its
 /// first nine images. The roofs are tiled with a period of a few pixels, so
 /// the correlation peak there says nothing about the seam; DFM_4209 is a
@@ -66,8 +67,12 @@ const SEQUENCES: &[(&str, &[&str], u32, f64, bool)] = &[
     ),
     (
         "skimage-DFM_4209",
-        &["DFM_4209.jpg", "DFM_4210.jpg", "DFM_4211.jpg"],
-        4,
+        &[
+            "DFM_4209-quarter.png",
+            "DFM_4210-quarter.png",
+            "DFM_4211-quarter.png",
+        ],
+        1,
         800.0,
         false,
     ),
@@ -86,7 +91,7 @@ fn handheld_sequences_stitch_without_a_tear() {
         let imgs: Vec<Gray> = files
             .iter()
             .map(|f| {
-                let g = Gray::load(&data().join("stitching").join(folder).join(f)).unwrap();
+                let g = Gray::load(&data(&format!("stitching/{folder}/{f}"))).unwrap();
                 g.downscaled(down).unwrap()
             })
             .collect();

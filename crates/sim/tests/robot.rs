@@ -297,6 +297,13 @@ fn a_start_inside_furniture_is_refused() {
     assert!(e.to_string().contains("desk 1"), "{e}");
     let e = SimRobot::new(&world, Pose2::new(0.1, 5.0, 0.0), exact()).unwrap_err();
     assert!(e.to_string().contains("west wall"), "{e}");
+    let e = SimRobot::new(&world, Pose2::new(-0.5, 5.0, 0.0), exact()).unwrap_err();
+    assert!(e.to_string().contains("outside the room"), "{e}");
+    assert!(!e.to_string().contains("-0.5"), "no negative distance: {e}");
+    let e = SimRobot::new(&world, Pose2::new(3.0, 40.0, 0.0), exact()).unwrap_err();
+    assert!(e.to_string().contains("outside the room"), "{e}");
+    let e = SimRobot::new(&world, Pose2::new(1.0, 1.5, 0.0), exact()).unwrap_err();
+    assert!(e.to_string().contains("inside the desk 1"), "{e}");
     let bad = SimRobotConfig {
         radius: -1.0,
         ..SimRobotConfig::default()

@@ -16,14 +16,14 @@ pub struct Source {
     pub geometry: ImageGeometry,
 }
 
-pub fn data() -> PathBuf {
-    cataglyph_core::data::data_dir()
-        .expect("the shared data folder (../shared/data or $CATAGLYPH_DATA)")
+/// A real data file by its path in the test-data layout (see `cataglyph_testdata`).
+pub fn data(name: &str) -> PathBuf {
+    cataglyph_testdata::path(name)
 }
 
 /// grossmugl: 2048 x 512, equirectangular, +11.25 (top) to -90 degrees.
 pub fn grossmugl() -> Source {
-    let image = Gray::load(&data().join("panoramas/grossmugl/grossmugl.png")).unwrap();
+    let image = Gray::load(&data("panoramas/grossmugl/grossmugl.png")).unwrap();
     Source {
         geometry: ImageGeometry::Equirectangular {
             width: image.width(),
@@ -39,9 +39,7 @@ pub fn grossmugl() -> Source {
 /// garching: four 1024 x 512 tiles side by side, a cylinder of one turn.
 pub fn garching() -> Source {
     let tiles: Vec<Gray> = (1..=4)
-        .map(|i| {
-            Gray::load(&data().join(format!("panoramas/garching/garching-gl{i}.png"))).unwrap()
-        })
+        .map(|i| Gray::load(&data(&format!("panoramas/garching/garching-gl{i}.png"))).unwrap())
         .collect();
     let (tw, h) = (tiles[0].width(), tiles[0].height());
     let w = tw * 4;

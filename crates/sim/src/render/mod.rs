@@ -6,6 +6,7 @@
 //! Deterministic: the same world, pose and settings give the same bytes, whatever
 //! the number of threads.
 
+pub mod bundled;
 mod grid;
 pub mod presets;
 mod scene;

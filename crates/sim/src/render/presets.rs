@@ -12,7 +12,8 @@
 //! | `vardy-lab-side` | the same, most light from the east | `doorlit` / `winlit` |
 //! | `vardy-lab-object` | the same with a cabinet added | `arboreal` / `screen` (an added object) |
 //!
-//! Their textures are the photographs of the data folder's `textures/`.
+//! Their textures are the photographs bundled with the crate (`textures/`, see
+//! [`super::bundled`]).
 
 use super::world::{Block, Lighting, Surface, World, WorldError};
 

@@ -12,30 +12,65 @@ use rand_chacha::ChaCha8Rng;
 use super::texture::Texture;
 use super::world::{Block, Surface, World, WorldError};
 
-/// Where texture files are looked for, in order.
+/// Where textures are looked for, in order: folders, then (where enabled) the
+/// photographs bundled with the crate.
 #[derive(Debug, Clone, Default)]
 pub struct TextureSearch {
     /// Folders tried in order.
     pub dirs: Vec<PathBuf>,
+    /// Whether the bundled textures are tried after the folders.
+    pub bundled: bool,
+}
+
+/// Where a texture was found.
+#[derive(Debug, Clone, PartialEq, Eq, Hash)]
+enum TextureSource {
+    File(PathBuf),
+    /// An index into [`super::bundled::TEXTURES`].
+    Bundled(usize),
 }
 
 impl TextureSearch {
-    /// The usual search: the world file's folder (if any), then the data folder's
-    /// `textures/` (see [`cataglyph_core::data::data_dir`]).
+    /// The usual search: the world file's folder (if any), then the `textures/`
+    /// folder of `$CATAGLYPH_DATA` when that is set (an override), then the
+    /// textures bundled with the crate.
     pub fn standard(world_dir: Option<&Path>) -> Self {
         let mut dirs: Vec<PathBuf> = world_dir.map(Path::to_path_buf).into_iter().collect();
-        if let Some(d) = cataglyph_core::data::data_dir() {
-            dirs.push(d.join("textures"));
+        if let Some(d) = std::env::var_os(cataglyph_core::data::DATA_ENV) {
+            dirs.push(PathBuf::from(d).join("textures"));
         }
-        Self { dirs }
+        Self {
+            dirs,
+            bundled: true,
+        }
     }
 
-    fn find(&self, name: &str) -> Option<PathBuf> {
+    fn find(&self, name: &str) -> Option<TextureSource> {
         let p = Path::new(name);
         if p.is_absolute() {
-            return p.is_file().then(|| p.to_path_buf());
+            return p.is_file().then(|| TextureSource::File(p.to_path_buf()));
         }
-        self.dirs.iter().map(|d| d.join(p)).find(|c| c.is_file())
+        if let Some(f) = self.dirs.iter().map(|d| d.join(p)).find(|c| c.is_file()) {
+            return Some(TextureSource::File(f));
+        }
+        if !self.bundled {
+            return None;
+        }
+        super::bundled::index(name).map(TextureSource::Bundled)
+    }
+
+    /// Where `find` looked, in one line.
+    fn places(&self) -> String {
+        let mut places: Vec<String> = self.dirs.iter().map(|d| d.display().to_string()).collect();
+        if self.bundled {
+            let names: Vec<&str> = super::bundled::TEXTURES.iter().map(|(n, _)| *n).collect();
+            places.push(format!("the bundled textures ({})", names.join(", ")));
+        }
+        if places.is_empty() {
+            "nowhere".into()
+        } else {
+            places.join(", ")
+        }
     }
 }
 
@@ -259,7 +294,7 @@ impl Scene {
     /// Loads the textures of `world` (each file once) and prepares its faces.
     pub fn new(world: &World, search: &TextureSearch) -> Result<Self, WorldError> {
         world.validate()?;
-        let mut cache: HashMap<PathBuf, Arc<Texture>> = HashMap::new();
+        let mut cache: HashMap<TextureSource, Arc<Texture>> = HashMap::new();
         let mut rng = ChaCha8Rng::seed_from_u64(world.seed);
         let l = &world.lighting;
         let (az, el) = (l.azimuth_deg.to_radians(), l.elevation_deg.to_radians());
@@ -280,30 +315,27 @@ impl Scene {
                         texture: texture.clone(),
                         message,
                     };
-                    let path = search.find(texture).ok_or_else(|| {
-                        let dirs: Vec<String> = search
-                            .dirs
-                            .iter()
-                            .map(|d| d.display().to_string())
-                            .collect();
+                    let source = search.find(texture).ok_or_else(|| {
                         tex_err(format!(
-                            "not found (looked in: {}; the data folder is $CATAGLYPH_DATA, \
-                             or shared/data beside the checkout, found from the current folder up)",
-                            if dirs.is_empty() {
-                                "nowhere".into()
-                            } else {
-                                dirs.join(", ")
-                            }
+                            "not found (looked in: {}; $CATAGLYPH_DATA/textures is looked in \
+                             first when that is set)",
+                            search.places()
                         ))
                     })?;
-                    let tex = match cache.get(&path) {
+                    let tex = match cache.get(&source) {
                         Some(t) => t.clone(),
                         None => {
-                            let t = Arc::new(
-                                Texture::load(&path)
-                                    .map_err(|e| tex_err(format!("{}: {e}", path.display())))?,
-                            );
-                            cache.insert(path, t.clone());
+                            let loaded = match &source {
+                                TextureSource::File(path) => Texture::load(path)
+                                    .map_err(|e| tex_err(format!("{}: {e}", path.display()))),
+                                TextureSource::Bundled(i) => {
+                                    let (name, bytes) = super::bundled::TEXTURES[*i];
+                                    Texture::decode(bytes)
+                                        .map_err(|e| tex_err(format!("bundled {name}: {e}")))
+                                }
+                            };
+                            let t = Arc::new(loaded?);
+                            cache.insert(source, t.clone());
                             t
                         }
                     };

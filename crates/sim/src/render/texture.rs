@@ -115,9 +115,19 @@ impl Texture {
 
     /// Loads an image file (PNG or JPEG) as grey levels.
     pub fn load(path: &Path) -> Result<Self, image::ImageError> {
-        let img = image::open(path)?.into_luma8();
+        Ok(Self::from_image(image::open(path)?))
+    }
+
+    /// Decodes an image held in memory (PNG or JPEG, told by its first bytes) as
+    /// grey levels.
+    pub fn decode(bytes: &[u8]) -> Result<Self, image::ImageError> {
+        Ok(Self::from_image(image::load_from_memory(bytes)?))
+    }
+
+    fn from_image(img: image::DynamicImage) -> Self {
+        let img = img.into_luma8();
         let (w, h) = img.dimensions();
-        Ok(Self::from_grey(w as usize, h as usize, img.into_raw()))
+        Self::from_grey(w as usize, h as usize, img.into_raw())
     }
 
     /// Width and height of the full-resolution level, texels.

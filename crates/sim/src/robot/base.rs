@@ -89,7 +89,20 @@ impl Sim {
         {
             return Err(SimRobotError::Start("is not a number".into()));
         }
+        let room = &world.room;
+        if !(0.0..=room.width).contains(&start.x) || !(0.0..=room.length).contains(&start.y) {
+            return Err(SimRobotError::Start(format!(
+                "({:.3}, {:.3}) is outside the room of '{}' (x from 0 to {} m, y from 0 to {} m)",
+                start.x, start.y, world.name, room.width, room.length
+            )));
+        }
         let (gap, what) = floor.nearest(start.x, start.y);
+        if gap <= 0.0 {
+            return Err(SimRobotError::Start(format!(
+                "({:.3}, {:.3}) is inside the {what} of '{}'",
+                start.x, start.y, world.name
+            )));
+        }
         if gap < cfg.radius {
             return Err(SimRobotError::Start(format!(
                 "({:.3}, {:.3}) is {gap:.3} m from the {what} of '{}', closer than the robot's radius {} m",
