@@ -45,6 +45,7 @@ test-deps: deps
 
 test: test-deps
 	$(CARGO) fmt --all -- --check
+	scripts/check-light-crates.sh
 	$(CARGO) clippy -j$(JOBS) --workspace --all-targets -- -D warnings
 	$(CARGO) test -j$(JOBS) --workspace
 

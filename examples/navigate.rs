@@ -1,24 +1,21 @@
 //! Navigate the simulated Pioneer through the bundled robot-lab map, as a
-//! library user would write it: open the map, put a simulated robot with its
-//! panoramic camera in the rendered lab, and let the loop localise, plan and
-//! home from place to place.
+//! library user would write it: open the map, put a simulated robot with the
+//! map's panoramic camera in the rendered lab, and let the loop localise, plan
+//! and home from place to place. The same calls as `cataglyph navigate`
+//! (`cataglyph_app::navigate`).
 //!
 //! ```sh
 //! cargo run --release --example navigate -- --goal 3_8 --start 6.3,1.1,45
 //! ```
 //!
-//! On the robot the same loop takes a `P2osRobot` (base and compass) and a
-//! `SweepSource` (the PTU-46 and its camera) instead; see `cataglyph navigate`.
+//! On the robot the same session takes `RobotSpec::P2os` with the camera (and
+//! the PTU-46) in `Job::hardware`; see `cataglyph navigate --help`.
 use std::path::PathBuf;
-use std::sync::Arc;
 
 use anyhow::{Context, Result};
+use cataglyph_app::navigate::{Job, Session};
 use cataglyph_core::Pose2;
-use cataglyph_localize::RecognizerConfig;
-use cataglyph_map::Map;
-use cataglyph_nav::{MapCamera, NavConfig, NavEvent, NavMap, Navigator, PanoramicCamera, Robot};
-use cataglyph_sim::render::{presets, Scene, TextureSearch};
-use cataglyph_sim::robot::{PanoramaCameraConfig, SimPanoramaCamera, SimRobot, SimRobotConfig};
+use cataglyph_nav::NavEvent;
 use clap::Parser;
 
 /// One navigation in the robot lab.
@@ -49,41 +46,21 @@ fn main() -> Result<()> {
     let [x, y, heading] = v[..] else {
         anyhow::bail!("--start takes three numbers: X,Y,HEADING");
     };
-    let start = Pose2::new(x, y, heading.to_radians());
 
-    // The map, and how its panoramas were taken.
-    let map = Map::open(&args.map)?;
-    let camera = MapCamera::of(map.provenance())?;
-    let places = NavMap::new(&map, RecognizerConfig::default())?;
-    let goal = places.resolve(&args.goal)?.id;
-
-    // The simulated robot in the rendered lab, with noisy odometry and compass.
-    let world = presets::load("robot-lab")?;
-    let scene = Arc::new(Scene::new(&world, &TextureSearch::standard(None))?);
-    let robot = SimRobot::new(
-        &world,
-        start,
-        SimRobotConfig {
-            seed: args.seed,
-            ..SimRobotConfig::default()
-        },
-    )?;
-    let config = PanoramaCameraConfig::default();
-    let geometry = config.geometry()?;
-    let lens = SimPanoramaCamera::new(scene, robot.truth_source(), config)?;
-    let mut panorama = PanoramicCamera::new(Box::new(lens), geometry, camera.extractor);
+    // The map, and a run to the goal on the simulated robot in the map's own
+    // rendered world, with noisy odometry and compass.
+    let session = Session::open(&args.map)?;
+    let job = Job {
+        start: Some(Pose2::new(x, y, heading.to_radians())),
+        seed: args.seed,
+        ..Job::new(session.resolve(&args.goal)?)
+    };
 
     // The loop, printing each leg as it ends.
-    let navigator = Navigator::new(&places, NavConfig::default())?;
     let runtime = tokio::runtime::Runtime::new()?;
-    let result = runtime.block_on(navigator.navigate(
-        Robot {
-            base: &robot,
-            compass: &robot,
-            panorama: &mut panorama,
-        },
-        goal,
-        Some(Box::new(|e: &NavEvent| {
+    let outcome = runtime.block_on(session.run(
+        &job,
+        Box::new(|e: &NavEvent| {
             if let NavEvent::Leg(leg) = e {
                 println!(
                     "{} -> {}: {} steps, confirmed {}",
@@ -93,15 +70,11 @@ fn main() -> Result<()> {
                     leg.confirmed
                 );
             }
-        })),
-    ));
-    let truth = robot.truth();
-    let target = places
-        .place(goal)
-        .and_then(|p| p.pose)
-        .context("goal pose")?;
-    let distance = (truth.x - target.x).hypot(truth.y - target.y);
-    match result {
+        }),
+    ))?;
+    let summary = session.summary(&outcome);
+    let distance = summary.final_distance_m.context("the goal's pose")?;
+    match &outcome.result {
         Ok(report) => println!(
             "reached {} in {:.1} s along {}; {distance:.3} m from it",
             report.goal,

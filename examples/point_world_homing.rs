@@ -6,7 +6,7 @@
 //! ```
 use anyhow::Result;
 use cataglyph_core::Pose2;
-use cataglyph_sim::point_world::{run_homing, PointWorld, SimConfig};
+use cataglyph_pointworld::{run_homing, PointWorld, SimConfig};
 use clap::Parser;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;

@@ -10,8 +10,8 @@ grid() { # name world args...
   [ -f "$out/$name/dataset.json" ] || $bin render grid --world "$world" "$@" --out "$out/$name"
 }
 grid square-room square-room --nx 5 --ny 4 --spacing 0.5 --origin 1.0,0.95
-grid robot-lab crates/sim/worlds/robot-lab.json --nx 4 --ny 9 --spacing 1.0 --origin 6.25,1.0
-grid corridor crates/sim/worlds/corridor.json --nx 2 --ny 30 --spacing 0.6 --origin 0.8,2.0
+grid robot-lab crates/render/worlds/robot-lab.json --nx 4 --ny 9 --spacing 1.0 --origin 6.25,1.0
+grid corridor crates/render/worlds/corridor.json --nx 2 --ny 30 --spacing 0.6 --origin 0.8,2.0
 for v in vardy-lab vardy-lab-dim vardy-lab-bright vardy-lab-side vardy-lab-object; do
   grid "$v" "$v" --nx 10 --ny 17 --spacing 0.3 --mirror
 done

@@ -5,7 +5,7 @@
 # Usage: scripts/rebuild-maps.sh   (needs a release build; make check-maps)
 set -euo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)
-bin=$root/target/release/cataglyph
+bin=${CARGO_TARGET_DIR:-$root/target}/release/cataglyph
 work=$(mktemp -d)
 trap 'rm -rf "$work"' EXIT
 cd "$work"

@@ -4,12 +4,12 @@
 use std::path::{Path, PathBuf};
 
 use anyhow::{bail, Context, Result};
+use cataglyph_app::plot::floor_chart;
 use cataglyph_core::dataset::Dataset;
 use cataglyph_core::Feature;
 use cataglyph_features::homing::{dataset_features, evaluate, HomingEvaluation};
 use cataglyph_features::{DetectorKind, Extractor};
 use cataglyph_homing::ElevationBand;
-use cataglyph_sim::plot::floor_chart;
 use clap::{Args, Subcommand};
 use indicatif::{ProgressBar, ProgressStyle};
 use plotters::prelude::*;

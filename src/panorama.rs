@@ -238,10 +238,10 @@ pub fn run(cmd: PanoramaCommand) -> Result<()> {
             let (strip, geometry) = unwrap(&img, &mirror)?;
             let info = cataglyph_core::dataset::DatasetInfo {
                 geometry: geometry.clone(),
-                source: Some(format!(
+                source: Some(cataglyph_core::dataset::ImageSource::Other(format!(
                     "unwrapped from the mirror image {}",
                     image.display()
-                )),
+                ))),
             };
             Outputs(vec![
                 (out.clone(), strip.encode_png()?),

@@ -1,13 +1,12 @@
 //! `cataglyph render`: images of the textured worlds.
 
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
 use anyhow::{bail, Context, Result};
+use cataglyph_app::world::{load_scene, with_threads};
 use cataglyph_core::geometry::ImageGeometry;
 use cataglyph_core::Pose2;
-use cataglyph_sim::render::{
-    presets, render_grid, save_png, GridSpec, Intrinsics, Scene, Supersample, TextureSearch, World,
-};
+use cataglyph_render::{presets, render_grid, save_png, GridSpec, Intrinsics, Supersample};
 use clap::{Args, Subcommand};
 use indicatif::{ProgressBar, ProgressStyle};
 
@@ -227,49 +226,6 @@ fn parse_pans(s: &str) -> Result<Pans, String> {
     Ok(Pans((0..n).map(|i| start + step * i as f64).collect()))
 }
 
-/// A world by preset name, or from a world file, with the folder its
-/// textures may lie in.
-pub fn load_world(name: &str) -> Result<(World, Option<PathBuf>)> {
-    let path = Path::new(name);
-    if path.is_file() {
-        let text =
-            std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
-        Ok((
-            World::from_json(&text, name)?,
-            path.parent().map(Path::to_path_buf),
-        ))
-    } else {
-        Ok((presets::load(name)?, None))
-    }
-}
-
-/// The scene of a world (textures beside its file or in the data folder).
-pub fn scene_of(world: &World, dir: Option<&Path>) -> Result<Scene> {
-    Ok(Scene::new(world, &TextureSearch::standard(dir))?)
-}
-
-/// A preset by name, or a world file (textures beside it or in the data folder).
-fn load_scene(name: &str) -> Result<Scene> {
-    let (world, dir) = load_world(name)?;
-    scene_of(&world, dir.as_deref())
-}
-
-/// Runs `f` on `threads` worker threads (rayon's default pool when `None`).
-pub fn with_threads<T: Send>(
-    threads: Option<usize>,
-    f: impl FnOnce() -> Result<T> + Send,
-) -> Result<T> {
-    match threads {
-        None => f(),
-        Some(0) => bail!("--threads must be at least 1"),
-        Some(n) => rayon::ThreadPoolBuilder::new()
-            .num_threads(n)
-            .build()
-            .context("starting the worker threads")?
-            .install(f),
-    }
-}
-
 pub fn run(cmd: RenderCommand) -> Result<()> {
     match cmd {
         RenderCommand::Panorama {
@@ -287,7 +243,7 @@ pub fn run(cmd: RenderCommand) -> Result<()> {
             })?;
             save_png(&img, &out).with_context(|| format!("writing {}", out.display()))?;
             let geo_path = out.with_extension("json");
-            let geo = serde_json::json!({ "geometry": geometry, "source": format!("rendered world '{}' at {at:?}", scene.name) });
+            let geo = serde_json::json!({ "geometry": geometry, "source": cataglyph_core::dataset::ImageSource::Rendered { world: scene.name.clone(), detail: format!(" at {at:?}") } });
             std::fs::write(&geo_path, serde_json::to_string_pretty(&geo)?)
                 .with_context(|| format!("writing {}", geo_path.display()))?;
             eprintln!("wrote {} and {}", out.display(), geo_path.display());

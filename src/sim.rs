@@ -3,9 +3,9 @@
 use std::path::PathBuf;
 
 use anyhow::{bail, Context, Result};
-use cataglyph_sim::experiments::{markdown_table, run_paper};
-use cataglyph_sim::plot::trajectories_svg;
-use cataglyph_sim::point_world::{run_batch, run_random, BatchSummary, SimConfig};
+use cataglyph_app::plot::trajectories_svg;
+use cataglyph_pointworld::experiments::{markdown_table, run_paper};
+use cataglyph_pointworld::{run_batch, run_random, BatchSummary, SimConfig};
 use clap::{Args, Subcommand};
 use indicatif::{ProgressBar, ProgressStyle};
 

@@ -9,67 +9,68 @@
 use std::path::PathBuf;
 use std::sync::Arc;
 
+use cataglyph_app::navigate::{Job, Session};
 use cataglyph_core::Pose2;
-use cataglyph_localize::RecognizerConfig;
-use cataglyph_map::Map;
-use cataglyph_nav::{
-    HomingSignal, MapCamera, NavConfig, NavError, NavFailure, NavMap, NavReport, Navigator,
-    PanoramicCamera, Robot,
-};
+use cataglyph_nav::{HomingSignal, NavConfig, NavError, NavFailure, NavReport, PanoramicCamera};
+use cataglyph_render::{Scene, World};
 use cataglyph_robot::sim_link::spawn_pty;
 use cataglyph_robot::sim_pioneer::{PioneerSim, PioneerSimConfig};
 use cataglyph_robot::{P2osConfig, P2osRobot};
-use cataglyph_sim::render::{presets, Scene, TextureSearch, World};
-use cataglyph_sim::robot::{
+use cataglyph_sim::{
     PanoramaCameraConfig, PoseSource, SimPanoramaCamera, SimRobot, SimRobotConfig,
 };
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
-/// The bundled map of the robot lab and what goes with it.
+/// The bundled map of the robot lab, opened as `cataglyph navigate` opens it,
+/// with the world it was rendered in (the map says which).
 struct Lab {
-    nav: NavMap,
-    camera: MapCamera,
+    session: Session,
     world: World,
     scene: Arc<Scene>,
 }
 
 fn lab() -> Lab {
     let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("maps/robot-lab.sqlite");
-    let map = Map::open(&path).expect("the bundled map maps/robot-lab.sqlite");
-    let camera = MapCamera::of(map.provenance()).unwrap();
-    let nav = NavMap::new(&map, RecognizerConfig::default()).unwrap();
-    let world = presets::load("robot-lab").unwrap();
-    let scene = Arc::new(Scene::new(&world, &TextureSearch::standard(None)).unwrap());
+    let session = Session::open(&path).expect("the bundled map maps/robot-lab.sqlite");
+    let (world, dir) = session.sim_world(None).unwrap();
+    assert_eq!(world.name, "robot-lab");
+    let scene = Arc::new(cataglyph_app::world::scene_of(&world, dir.as_deref()).unwrap());
     Lab {
-        nav,
-        camera,
+        session,
         world,
         scene,
     }
 }
 
 impl Lab {
-    /// The simulated panoramic camera of the map's geometry on `truth`.
+    /// The simulated panoramic camera of the map's geometry on `truth`, as
+    /// `cataglyph navigate` sets it up.
     fn camera(&self, truth: PoseSource) -> PanoramicCamera {
-        let config = PanoramaCameraConfig::default();
-        let geometry = config.geometry().unwrap();
         assert_eq!(
-            Some(&geometry),
-            self.camera.geometry.as_ref(),
+            PanoramaCameraConfig::default().geometry().ok(),
+            self.session.camera.geometry,
             "the map's panoramas are the simulated camera's"
         );
-        let cam = SimPanoramaCamera::new(self.scene.clone(), truth, config).unwrap();
-        PanoramicCamera::new(Box::new(cam), geometry, self.camera.extractor)
+        self.session
+            .sim_camera_in(self.scene.clone(), truth)
+            .unwrap()
     }
 
     fn pose(&self, name: &str) -> Pose2 {
-        self.nav.place_named(name).unwrap().pose.unwrap()
+        self.session.places.place_named(name).unwrap().pose.unwrap()
     }
 
     /// Edges on the shortest path between two places.
     fn hops(&self, a: u32, b: u32) -> usize {
-        self.nav.planner().plan(a, b).unwrap().places.len() - 1
+        self.session
+            .places
+            .planner()
+            .plan(a, b)
+            .unwrap()
+            .places
+            .len()
+            - 1
     }
 }
 
@@ -89,16 +90,11 @@ fn navigate(
     camera: &mut PanoramicCamera,
     goal: u32,
 ) -> Result<NavReport, NavFailure> {
-    let navigator = Navigator::new(&lab.nav, config).unwrap();
-    runtime().block_on(navigator.navigate(
-        Robot {
-            base: robot,
-            compass: robot,
-            panorama: camera,
-        },
-        goal,
-        None,
-    ))
+    let job = Job {
+        config,
+        ..Job::new(goal)
+    };
+    runtime().block_on(lab.session.drive(&job, robot, camera, None))
 }
 
 /// One simulated navigation; the report (or the failure's) and the robot.
@@ -109,17 +105,17 @@ fn simulate(
     config: NavConfig,
     seed: u64,
 ) -> (Result<NavReport, NavError>, NavReport, SimRobot) {
-    let robot = SimRobot::new(
-        &lab.world,
-        start,
-        SimRobotConfig {
-            seed,
-            ..SimRobotConfig::default()
-        },
-    )
-    .unwrap();
+    // The simulated robot as `cataglyph navigate` makes it: the default
+    // odometry and compass noise, seeded.
+    let job = Job {
+        config,
+        start: Some(start),
+        seed,
+        ..Job::new(goal)
+    };
+    let robot = lab.session.sim_robot(&lab.world, &job).unwrap();
     let mut camera = lab.camera(robot.truth_source());
-    let result = navigate(lab, config, &robot, &mut camera, goal);
+    let result = runtime().block_on(lab.session.drive(&job, &robot, &mut camera, None));
     let (result, report) = match result {
         Ok(r) => (Ok(r.clone()), r),
         Err(f) => (Err(f.error), *f.report),
@@ -138,7 +134,7 @@ fn length(trajectory: &[Pose2]) -> f64 {
 /// goal at least four edges away.
 fn pairs(lab: &Lab, n: usize) -> Vec<(Pose2, u32, u32)> {
     let mut rng = ChaCha8Rng::seed_from_u64(2026);
-    let places = lab.nav.places();
+    let places = lab.session.places.places();
     let mut out = Vec::new();
     while out.len() < n {
         let a = &places[rng.gen_range(0..places.len())];
@@ -171,12 +167,18 @@ fn evaluate(signal: HomingSignal) -> usize {
     let (mut ratios, mut legs, mut steps) = (Vec::new(), 0usize, 0u32);
     for (i, (start, from, goal)) in pairs(&lab, 10).into_iter().enumerate() {
         let (result, report, robot) = simulate(&lab, start, goal, config, i as u64);
-        let g = lab.nav.place(goal).unwrap();
+        let g = lab.session.places.place(goal).unwrap();
         let end = robot.truth();
         let gp = g.pose.unwrap();
         let distance = (end.x - gp.x).hypot(end.y - gp.y);
         let driven = length(&robot.trajectory());
-        let shortest = lab.nav.planner().plan(from, goal).unwrap().length;
+        let shortest = lab
+            .session
+            .places
+            .planner()
+            .plan(from, goal)
+            .unwrap()
+            .length;
         let ok = distance <= 0.3;
         reached += usize::from(ok);
         ratios.push(driven / shortest);
@@ -184,7 +186,7 @@ fn evaluate(signal: HomingSignal) -> usize {
         steps += report.legs.iter().map(|l| l.steps).sum::<u32>();
         println!(
             "{signal:?} run {i}: {} -> {} ({} edges): {} at {distance:.3} m from the goal, driven {driven:.2} m / shortest {shortest:.2} m, {} legs, {} steps{}",
-            lab.nav.place(from).unwrap().name,
+            lab.session.places.place(from).unwrap().name,
             g.name,
             lab.hops(from, goal),
             if ok { "reached" } else { "MISSED" },
@@ -220,7 +222,10 @@ fn ten_random_navigations_with_the_alv_alone() {
 #[test]
 fn through_the_p2os_driver_over_a_pseudo_terminal() {
     let lab = lab();
-    let (start, goal) = (lab.pose("0_2"), lab.nav.place_named("2_3").unwrap().id);
+    let (start, goal) = (
+        lab.pose("0_2"),
+        lab.session.places.place_named("2_3").unwrap().id,
+    );
     let sim = PioneerSim::new(PioneerSimConfig {
         start: Pose2::new(start.x + 0.05, start.y - 0.05, 0.4),
         ..PioneerSimConfig::default()
@@ -234,22 +239,12 @@ fn through_the_p2os_driver_over_a_pseudo_terminal() {
     let h = handle.clone();
     let truth: PoseSource = Arc::new(move || h.with(|s| s.truth()));
     let mut camera = lab.camera(truth.clone());
-    let navigator = Navigator::new(&lab.nav, NavConfig::default()).unwrap();
+    let job = Job::new(goal);
     let report = rt.block_on(async {
         let robot = P2osRobot::connect(handle.address(), P2osConfig::default())
             .await
             .unwrap();
-        let r = navigator
-            .navigate(
-                Robot {
-                    base: &robot,
-                    compass: &robot,
-                    panorama: &mut camera,
-                },
-                goal,
-                None,
-            )
-            .await;
+        let r = lab.session.drive(&job, &robot, &mut camera, None).await;
         robot.shutdown().await.unwrap();
         r
     });
@@ -284,8 +279,8 @@ fn a_blind_robot_stops_without_driving() {
     };
     let geometry = config.geometry().unwrap();
     let cam = SimPanoramaCamera::new(lab.scene.clone(), robot.truth_source(), config).unwrap();
-    let mut source = PanoramicCamera::new(Box::new(cam), geometry, lab.camera.extractor);
-    let goal = lab.nav.place_named("3_8").unwrap().id;
+    let mut source = PanoramicCamera::new(Box::new(cam), geometry, lab.session.camera.extractor);
+    let goal = lab.session.places.place_named("3_8").unwrap().id;
     let failure = navigate(&lab, NavConfig::default(), &robot, &mut source, goal).unwrap_err();
     assert!(
         matches!(failure.error, NavError::Blind(_)),
@@ -303,7 +298,7 @@ fn a_robot_off_the_map_stops() {
     // The other half of the lab, behind the desks: no place of the map is
     // near, and what the robot sees matches no signature well enough to home.
     let start = Pose2::new(2.4, 6.6, 1.0);
-    let goal = lab.nav.place_named("3_8").unwrap().id;
+    let goal = lab.session.places.place_named("3_8").unwrap().id;
     let (result, report, robot) = simulate(&lab, start, goal, NavConfig::default(), 3);
     println!("off the map: {result:?} after {} legs", report.legs.len());
     let e = result.unwrap_err();

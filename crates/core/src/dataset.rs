@@ -65,9 +65,86 @@ pub enum DatasetError {
 pub struct DatasetInfo {
     /// How the pixels of every image map to bearings.
     pub geometry: ImageGeometry,
-    /// Where the images came from (free text: a world and its settings, a robot).
+    /// Where the images came from: a rendered world, or anything else in words.
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub source: Option<String>,
+    pub source: Option<ImageSource>,
+}
+
+/// Where the images of a data set came from.
+///
+/// Written in `dataset.json` (and so in a map's provenance) as one string, as
+/// data sets have always had it: `rendered world 'NAME'` (followed by
+/// anything, kept as `detail`) for a rendered world, any other text as it is.
+/// Every reader and writer goes through this type.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum ImageSource {
+    /// Rendered in a world of the renderer.
+    Rendered {
+        /// The world: a preset's name or a world file.
+        world: String,
+        /// What follows the quoted name (` at 4 x 9`, a pose), as written;
+        /// empty when nothing does.
+        detail: String,
+    },
+    /// Anything else (a robot, a camera, a note), as written.
+    Other(String),
+}
+
+const RENDERED: &str = "rendered world '";
+
+impl ImageSource {
+    /// Images rendered in `world`.
+    pub fn rendered(world: impl Into<String>) -> Self {
+        Self::Rendered {
+            world: world.into(),
+            detail: String::new(),
+        }
+    }
+
+    /// The rendered world, if the images were rendered.
+    pub fn world(&self) -> Option<&str> {
+        match self {
+            Self::Rendered { world, .. } => Some(world),
+            Self::Other(_) => None,
+        }
+    }
+}
+
+impl std::fmt::Display for ImageSource {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Self::Rendered { world, detail } => write!(f, "{RENDERED}{world}'{detail}"),
+            Self::Other(text) => f.write_str(text),
+        }
+    }
+}
+
+impl From<&str> for ImageSource {
+    /// Reads the written form: a rendered world (a name in quotes that is not
+    /// empty), else any text.
+    fn from(text: &str) -> Self {
+        let rendered = text.strip_prefix(RENDERED).and_then(|rest| {
+            let (world, after) = rest.split_once('\'')?;
+            (!world.is_empty()).then(|| Self::Rendered {
+                world: world.to_string(),
+                detail: after.to_string(),
+            })
+        });
+        rendered.unwrap_or_else(|| Self::Other(text.to_string()))
+    }
+}
+
+impl Serialize for ImageSource {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        s.collect_str(self)
+    }
+}
+
+impl<'de> Deserialize<'de> for ImageSource {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        let text = String::deserialize(d)?;
+        Ok(Self::from(text.as_str()))
+    }
 }
 
 /// One image of a data set and where it was taken.
@@ -335,7 +412,7 @@ mod tests {
             root: dir.clone(),
             info: DatasetInfo {
                 geometry: ImageGeometry::cylindrical(720, 180, 1.2),
-                source: Some("test".into()),
+                source: Some(ImageSource::from("test")),
             },
             entries: vec![
                 DatasetEntry {
@@ -432,5 +509,34 @@ mod tests {
         ));
         std::fs::remove_dir_all(dir).unwrap();
         std::fs::remove_dir_all(empty).unwrap();
+    }
+
+    #[test]
+    fn an_image_source_reads_and_writes_as_before() {
+        for text in [
+            "rendered world 'robot-lab'",
+            "rendered world 'robot-lab' at 4 x 9",
+            "rendered world 'robot-lab'at  4 x 9 ",
+            "rendered world 'worlds/my room.json' at (1.0, 2.0, 0.0)",
+            "a Pioneer in the basement",
+            "rendered world ''",
+            "rendered world 'unclosed",
+            "",
+        ] {
+            let source = ImageSource::from(text);
+            assert_eq!(source.to_string(), text, "{source:?}");
+            let json = serde_json::to_string(&source).unwrap();
+            assert_eq!(serde_json::from_str::<ImageSource>(&json).unwrap(), source);
+        }
+        assert_eq!(
+            ImageSource::from("rendered world 'robot-lab' at 4 x 9").world(),
+            Some("robot-lab")
+        );
+        assert_eq!(ImageSource::from("rendered world ''").world(), None);
+        assert_eq!(ImageSource::from("a robot").world(), None);
+        assert_eq!(
+            ImageSource::rendered("square-room").to_string(),
+            "rendered world 'square-room'"
+        );
     }
 }

@@ -23,3 +23,8 @@ pub use bearing::Bearing;
 pub use feature::{Descriptor, Feature};
 pub use pose::Pose2;
 pub use signature::Signature;
+
+/// The examples of the crate's README, run as doctests.
+#[cfg(doctest)]
+#[doc = include_str!("../README.md")]
+struct ReadmeDoctests;

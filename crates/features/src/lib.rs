@@ -49,3 +49,8 @@ pub enum FeatureError {
     #[error(transparent)]
     Dataset(#[from] cataglyph_core::dataset::DatasetError),
 }
+
+/// The examples of the crate's README, run as doctests.
+#[cfg(doctest)]
+#[doc = include_str!("../README.md")]
+struct ReadmeDoctests;

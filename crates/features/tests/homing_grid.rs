@@ -7,7 +7,7 @@ use cataglyph_core::geometry::ImageGeometry;
 use cataglyph_features::homing::{dataset_features, evaluate};
 use cataglyph_features::{DetectorKind, Extractor};
 use cataglyph_homing::ElevationBand;
-use cataglyph_sim::render::{render_grid, GridSpec, Supersample};
+use cataglyph_render::{render_grid, GridSpec, Supersample};
 
 /// The camera of the paper's stitched panoramas: a pinhole camera on a pan-tilt
 /// unit sees about 20 degrees above and below the horizon.

@@ -22,3 +22,8 @@ pub mod metrics;
 pub use alv::{home_vector, AverageLandmarkVector, HomeVector, HomingError, Snapshot};
 pub use band::{ElevationBand, ParseBandError};
 pub use controller::{HomingController, HomingFailure, Step, StepKind};
+
+/// The examples of the crate's README, run as doctests.
+#[cfg(doctest)]
+#[doc = include_str!("../README.md")]
+struct ReadmeDoctests;

@@ -72,3 +72,8 @@ pub(crate) mod test_support {
         DescriptorSet::new(v[0].len(), v.iter().map(|d| d.as_slice())).unwrap()
     }
 }
+
+/// The examples of the crate's README, run as doctests.
+#[cfg(doctest)]
+#[doc = include_str!("../README.md")]
+struct ReadmeDoctests;

@@ -41,11 +41,18 @@ pub mod blob;
 mod error;
 pub mod export;
 pub mod graph;
+mod provenance;
 mod records;
 pub mod schema;
 pub mod store;
 
 pub use error::MapError;
 pub use graph::{EdgeRule, PlaceGraph};
+pub use provenance::{DuplicatesRecord, MapProvenance, VocabularyRecord};
 pub use records::{Edge, NewPlace, Place, Provenance, StoredVocabulary};
 pub use store::{Map, MapWriter};
+
+/// The examples of the crate's README, run as doctests.
+#[cfg(doctest)]
+#[doc = include_str!("../README.md")]
+struct ReadmeDoctests;

@@ -14,10 +14,10 @@ use cataglyph_localize::RecognizerConfig;
 use cataglyph_map::Map;
 use cataglyph_nav::source::frame_to_gray;
 use cataglyph_nav::{MapCamera, NavMap};
+use cataglyph_render::{presets, Scene, TextureSearch};
 use cataglyph_robot::tokio;
 use cataglyph_robot::traits::Camera;
-use cataglyph_sim::render::{presets, Scene, TextureSearch};
-use cataglyph_sim::robot::{PanoramaCameraConfig, PoseSource, SimPanoramaCamera};
+use cataglyph_sim::{PanoramaCameraConfig, PoseSource, SimPanoramaCamera};
 use criterion::{criterion_group, criterion_main, Criterion};
 
 fn step(c: &mut Criterion) {

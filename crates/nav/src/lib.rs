@@ -31,3 +31,8 @@ pub use navigator::{
 pub use places::{NavMap, NavPlace};
 pub use source::{Observation, PanoramaSource, PanoramicCamera};
 pub use sweep::SweepSource;
+
+/// The examples of the crate's README, run as doctests.
+#[cfg(doctest)]
+#[doc = include_str!("../README.md")]
+struct ReadmeDoctests;

@@ -1,4 +1,6 @@
-//! The loop: localise, plan, and home with ALV from node to node.
+//! The loop: localise, plan, and home from node to node by a homing signal
+//! ([`HomingSignal`]: the essential-matrix direction by default, or the paper's
+//! ALV).
 //!
 //! States (see `docs/architecture.md`):
 //! - **Localise**: a panorama with descriptors against every signature. No
@@ -7,10 +9,12 @@
 //!   match there (the paper's strategy for ambiguous results).
 //! - **Plan**: the shortest path of places to the goal, avoiding the edges
 //!   that failed during this run.
-//! - **Leg**: home to the next place with ALV (Eq. 3, 5), compass-aligned, in
-//!   steps: panorama, home vector, turn, drive. The step halves whenever the
-//!   home vector turns back (the robot passed the place); the homing signal
-//!   says "arrived" when the step falls below the arrival step.
+//! - **Leg**: home to the next place in steps: panorama, direction, turn,
+//!   drive. The direction is the essential matrix's towards the place (by
+//!   default; arrival when the verified matches show no parallax) or the ALV
+//!   home vector (Eq. 3, 5), compass-aligned, whose step halves whenever it
+//!   turns back (the robot passed the place) and which says "arrived" when the
+//!   step falls below the arrival step.
 //! - **Confirm**: the panorama at arrival matched against the place and its
 //!   neighbours: the place itself must win. Another place winning, no match,
 //!   a blocked drive or an exhausted step budget: the edge is blocked, the

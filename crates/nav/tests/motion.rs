@@ -4,9 +4,9 @@
 use cataglyph_core::Pose2;
 use cataglyph_nav::motion::{drive, turn, DriveConfig, DriveOutcome};
 use cataglyph_nav::NavError;
+use cataglyph_render::presets;
 use cataglyph_robot::tokio;
-use cataglyph_sim::render::presets;
-use cataglyph_sim::robot::{OdometryNoise, SimFaults, SimRobot, SimRobotConfig};
+use cataglyph_sim::{OdometryNoise, SimFaults, SimRobot, SimRobotConfig};
 
 fn robot(start: Pose2) -> SimRobot {
     let world = presets::load("robot-lab").unwrap();

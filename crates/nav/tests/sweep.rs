@@ -10,11 +10,11 @@ use cataglyph_features::{DetectorKind, Extractor};
 use cataglyph_localize::{PlaceRecognizer, RecognizerConfig};
 use cataglyph_nav::{PanoramaSource, PanoramicCamera, SweepSource};
 use cataglyph_panorama::Pinhole;
+use cataglyph_render::{presets, Intrinsics, Scene, TextureSearch};
 use cataglyph_robot::acquisition::SweepPlan;
 use cataglyph_robot::tokio;
 use cataglyph_robot::traits::MobileBase;
-use cataglyph_sim::render::{presets, Intrinsics, Scene, TextureSearch};
-use cataglyph_sim::robot::{
+use cataglyph_sim::{
     PanTiltCameraConfig, PanoramaCameraConfig, PoseSource, SimPanTilt, SimPanoramaCamera, SimRobot,
     SimRobotConfig,
 };

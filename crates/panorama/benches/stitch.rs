@@ -6,7 +6,7 @@
 
 use cataglyph_core::Pose2;
 use cataglyph_panorama::{stitch, Gray, Pinhole, StitchOptions};
-use cataglyph_sim::render::{presets, Intrinsics, Scene, Supersample, TextureSearch};
+use cataglyph_render::{presets, Intrinsics, Scene, Supersample, TextureSearch};
 use criterion::{criterion_group, criterion_main, Criterion};
 use opencv::core::{Mat, Vector};
 use opencv::prelude::*;

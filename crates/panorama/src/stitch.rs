@@ -11,7 +11,7 @@
 use std::f64::consts::TAU;
 
 use cataglyph_core::angle::wrap_two_pi;
-use cataglyph_core::dataset::DatasetInfo;
+use cataglyph_core::dataset::{DatasetInfo, ImageSource};
 use cataglyph_core::geometry::ImageGeometry;
 use rayon::prelude::*;
 use serde::Serialize;
@@ -178,7 +178,7 @@ impl Panorama {
     pub fn info(&self, files: &[String]) -> serde_json::Value {
         let info = DatasetInfo {
             geometry: self.geometry.clone(),
-            source: Some(format!(
+            source: Some(ImageSource::Other(format!(
                 "stitched from {} images, focal {} px{}",
                 self.registration.pans.len(),
                 self.registration.camera.focal,
@@ -187,7 +187,7 @@ impl Panorama {
                 } else {
                     ", partial sweep"
                 }
-            )),
+            ))),
         };
         let mut v = serde_json::to_value(info).unwrap_or_default();
         let cov = self.coverage();

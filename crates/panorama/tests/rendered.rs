@@ -11,7 +11,7 @@ use cataglyph_features::{DetectorKind, Extractor, GrayImage};
 use cataglyph_panorama::features::sweep_features;
 use cataglyph_panorama::mirror::{mirror_features, unwrap, Mirror};
 use cataglyph_panorama::{stitch, Gray, Pinhole, StitchOptions};
-use cataglyph_sim::render::{presets, Intrinsics, Scene, Supersample, TextureSearch};
+use cataglyph_render::{presets, Intrinsics, Scene, Supersample, TextureSearch};
 use common::*;
 
 fn scene(name: &str) -> Scene {

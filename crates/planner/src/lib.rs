@@ -39,3 +39,8 @@ mod search;
 pub use error::PlanError;
 pub use graph::Planner;
 pub use search::{Algorithm, Route};
+
+/// The examples of the crate's README, run as doctests.
+#[cfg(doctest)]
+#[doc = include_str!("../README.md")]
+struct ReadmeDoctests;

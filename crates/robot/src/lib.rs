@@ -39,3 +39,8 @@ pub use tokio;
 pub use traits::{
     BaseState, BoxFuture, Camera, Compass, Frame, LinkState, MobileBase, PanTilt, PanTiltLimits,
 };
+
+/// The examples of the crate's README, run as doctests.
+#[cfg(doctest)]
+#[doc = include_str!("../README.md")]
+struct ReadmeDoctests;

@@ -1,18 +1,79 @@
-//! Simulated worlds for Cataglyph.
+//! The simulated robot: a Pioneer-like base and the cameras of the paper in a
+//! textured world, behind the same traits as the hardware
+//! ([`cataglyph_robot::MobileBase`], [`cataglyph_robot::Compass`],
+//! [`cataglyph_robot::PanTilt`], [`cataglyph_robot::Camera`]), so that the
+//! navigation loop drives it exactly as it drives the real robot.
 //!
-//! [`point_world`] is the simulation of the paper's Section 4.1: a rectangular
-//! room whose walls carry feature points, a robot that sees only their bearings,
-//! disturbances on every projection (noise, occlusion, extra features), and ALV
-//! homing runs from start to goal under the paper's three failure limits.
-//! [`experiments`] runs the paper's sweeps over those disturbances.
-//! [`render`] paints rooms with real photographs and renders the paper's cameras
-//! in them: panoramas, pinhole views on a pan-tilt unit, mirror images, grids.
-//! [`robot`] puts a simulated Pioneer with its cameras in those rooms, behind
-//! the same traits as the hardware, on a simulated clock.
+//! - [`SimRobot`]: unicycle kinematics with acceleration limits on a simulated
+//!   clock (every [`next_state`](cataglyph_robot::MobileBase::next_state) is one
+//!   tick, nothing sleeps), odometry with seeded errors beside the true pose,
+//!   a noisy compass, collisions with the world's walls and boxes, and faults
+//!   (a stuck base, a lost link).
+//! - [`SimPanoramaCamera`]: the cylindrical panorama at the robot's true pose,
+//!   as `cataglyph render grid` makes them.
+//! - [`SimPanTilt`] and [`SimPinholeCamera`]: a PTU-46 carrying a pinhole
+//!   camera, for [`cataglyph_robot::acquisition::sweep`].
+//!
+//! Frames and headings: the world frame of [`cataglyph_render::World`] (x along
+//! the room's width, y along its length, z up). Headings are radians counter-
+//! clockwise; the simulated compass's north is the world's +x axis, so a
+//! compass without bias or noise reads the true heading.
+//!
+//! The cameras take the true pose from a [`PoseSource`]: [`SimRobot::truth_source`]
+//! here, or the protocol simulator's truth when the real driver talks to a
+//! simulated Pioneer on a pseudo-terminal:
+//!
+//! ```no_run
+//! # use std::sync::Arc;
+//! # use cataglyph_robot::sim_link::SimHandle;
+//! # use cataglyph_robot::sim_pioneer::PioneerSim;
+//! # use cataglyph_sim::PoseSource;
+//! # fn f(handle: Arc<SimHandle<PioneerSim>>) {
+//! let truth: PoseSource = Arc::new(move || handle.with(|sim| sim.truth()));
+//! # }
+//! ```
 #![deny(missing_docs)]
 
-pub mod experiments;
-pub mod plot;
-pub mod point_world;
-pub mod render;
-pub mod robot;
+mod base;
+mod camera;
+mod config;
+mod floorplan;
+
+use std::sync::Arc;
+
+use cataglyph_core::Pose2;
+
+pub use base::SimRobot;
+pub use camera::{
+    BlackFrames, PanTiltCameraConfig, PanoramaCameraConfig, SimPanTilt, SimPanoramaCamera,
+    SimPinholeCamera, PTU46_LIMITS,
+};
+pub use config::{
+    CompassNoise, OdometryNoise, SimFaults, SimRobotConfig, PIONEER_MAX_SPEED,
+    PIONEER_MAX_TURN_RATE,
+};
+pub use floorplan::Floorplan;
+
+use cataglyph_render::WorldError;
+
+/// Where a simulated camera learns the robot's true pose.
+pub type PoseSource = Arc<dyn Fn() -> Pose2 + Send + Sync>;
+
+/// Why a simulated robot or camera could not be set up.
+#[derive(Debug, thiserror::Error)]
+pub enum SimRobotError {
+    /// A setting is out of range.
+    #[error("simulated robot: {0}")]
+    Config(String),
+    /// The start pose is not free floor.
+    #[error("simulated robot: start pose {0}")]
+    Start(String),
+    /// The world description is not valid.
+    #[error(transparent)]
+    World(#[from] WorldError),
+}
+
+/// The examples of the crate's README, run as doctests.
+#[cfg(doctest)]
+#[doc = include_str!("../README.md")]
+struct ReadmeDoctests;

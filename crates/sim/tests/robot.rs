@@ -9,12 +9,12 @@ use std::time::Duration;
 use cataglyph_core::angle::wrap_pi;
 use cataglyph_core::geometry::ImageGeometry;
 use cataglyph_core::Pose2;
+use cataglyph_render::{presets, Intrinsics, Scene, Supersample, TextureSearch, World};
 use cataglyph_robot::acquisition::{plan_views, sweep, SweepPlan};
 use cataglyph_robot::sim_link::spawn_pty;
 use cataglyph_robot::sim_pioneer::{PioneerSim, PioneerSimConfig};
 use cataglyph_robot::{Camera, Compass, LinkState, MobileBase, PanTilt, RobotError};
-use cataglyph_sim::render::{presets, Intrinsics, Scene, Supersample, TextureSearch, World};
-use cataglyph_sim::robot::{
+use cataglyph_sim::{
     CompassNoise, OdometryNoise, PanTiltCameraConfig, PanoramaCameraConfig, PoseSource, SimFaults,
     SimPanTilt, SimPanoramaCamera, SimRobot, SimRobotConfig, PTU46_LIMITS,
 };
@@ -299,7 +299,10 @@ fn a_start_inside_furniture_is_refused() {
     assert!(e.to_string().contains("west wall"), "{e}");
     let e = SimRobot::new(&world, Pose2::new(-0.5, 5.0, 0.0), exact()).unwrap_err();
     assert!(e.to_string().contains("outside the room"), "{e}");
-    assert!(!e.to_string().contains("-0.5"), "no negative distance: {e}");
+    assert!(
+        !e.to_string().contains(" m from the"),
+        "no negative distance: {e}"
+    );
     let e = SimRobot::new(&world, Pose2::new(3.0, 40.0, 0.0), exact()).unwrap_err();
     assert!(e.to_string().contains("outside the room"), "{e}");
     let e = SimRobot::new(&world, Pose2::new(1.0, 1.5, 0.0), exact()).unwrap_err();

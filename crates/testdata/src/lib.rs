@@ -278,3 +278,8 @@ mod tests {
         );
     }
 }
+
+/// The examples of the crate's README, run as doctests.
+#[cfg(doctest)]
+#[doc = include_str!("../README.md")]
+struct ReadmeDoctests;

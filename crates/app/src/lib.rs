@@ -1,0 +1,20 @@
+//! The Cataglyph application as a library: what the command line, the examples
+//! and the end-to-end tests share, so that each is argument parsing and printing
+//! around the same calls.
+//!
+//! - [`navigate`]: a navigation run on the simulated robot, the P2OS driver
+//!   against the protocol simulator, or the robot; its summary, trace and plot.
+//! - [`mapbuild`]: a place-signature map from a data set of panoramas.
+//! - [`world`]: worlds by name or file, their scenes, work on N threads.
+//! - [`plot`]: SVG plots of homing runs, navigation runs and home-vector fields.
+#![deny(missing_docs)]
+
+pub mod mapbuild;
+pub mod navigate;
+pub mod plot;
+pub mod world;
+
+/// The examples of the crate's README, run as doctests.
+#[cfg(doctest)]
+#[doc = include_str!("../README.md")]
+struct ReadmeDoctests;

@@ -1,0 +1,469 @@
+//! Place-signature maps from data sets of panoramas: one place per image, its
+//! features with SIFT descriptors (duplicates dropped as the localiser drops
+//! them, at most the strongest N), the edges of the place graph by a rule, a
+//! visual vocabulary trained on the map's own descriptors, and the provenance
+//! that says how the map was made.
+//!
+//! ```no_run
+//! use cataglyph_app::mapbuild::{build_map, BuildOptions};
+//! # fn main() -> anyhow::Result<()> {
+//! let built = build_map(
+//!     "grid/".as_ref(),
+//!     "lab.sqlite".as_ref(),
+//!     &BuildOptions::default(),
+//!     &|done, total| eprintln!("{done}/{total}"),
+//! )?;
+//! println!("{built}");
+//! # Ok(()) }
+//! ```
+
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicUsize, Ordering};
+
+use anyhow::{bail, Context, Result};
+use cataglyph_core::dataset::{Dataset, DatasetEntry, DatasetInfo, ENTRIES_FILE, INFO_FILE};
+use cataglyph_core::{Feature, Pose2, Signature};
+use cataglyph_features::{DetectorKind, Extractor, GrayImage, Region, RegionOrientation};
+use cataglyph_localize::vocabulary::{VocabularyConfig, FORMAT};
+use cataglyph_localize::{Duplicates, PlaceRecognizer, RecognizerConfig};
+use cataglyph_map::{
+    DuplicatesRecord, EdgeRule, MapProvenance, MapWriter, NewPlace, StoredVocabulary,
+    VocabularyRecord,
+};
+use rayon::prelude::*;
+
+use crate::world::with_threads;
+
+/// How to build a map (`cataglyph map build`'s flags).
+#[derive(Debug, Clone, Copy)]
+pub struct BuildOptions {
+    /// The detector.
+    pub detector: DetectorKind,
+    /// How places are joined.
+    pub edges: Edges,
+    /// Words of the visual vocabulary (about; a tree of branching at most 10
+    /// and the fewest levels that reach this many leaves).
+    pub vocabulary_words: u32,
+    /// At most this many features per place: the strongest DoG responses, or
+    /// the largest MSER regions (`None`: all).
+    pub max_features: Option<u32>,
+    /// Store every detected feature, MSER's nested duplicates too.
+    pub keep_duplicates: bool,
+    /// How MSER regions are turned for their descriptors.
+    pub orientation: RegionOrientation,
+    /// Worker threads for the feature extraction (`None`: all cores).
+    pub threads: Option<usize>,
+}
+
+impl Default for BuildOptions {
+    /// MSER, grid edges, 1000 words, every feature but duplicates, radial
+    /// orientation, all cores: `map build`'s defaults.
+    fn default() -> Self {
+        Self {
+            detector: DetectorKind::Mser,
+            edges: Edges::Rule(EdgeRule::Grid),
+            vocabulary_words: 1000,
+            max_features: None,
+            keep_duplicates: false,
+            orientation: RegionOrientation::Radial,
+            threads: None,
+        }
+    }
+}
+
+/// What a build wrote.
+#[derive(Debug, Clone)]
+pub struct Built {
+    /// The map file.
+    pub path: PathBuf,
+    /// Places written.
+    pub places: usize,
+    /// Features written, all places together.
+    pub features: usize,
+    /// The detector.
+    pub detector: DetectorKind,
+    /// Edges written.
+    pub edges: usize,
+    /// Words of the vocabulary (0: none could be trained).
+    pub words: usize,
+    /// What went less well than asked, one line each.
+    pub warnings: Vec<String>,
+}
+
+impl std::fmt::Display for Built {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "wrote {}: {} places, {} {} features, {} edges, {} vocabulary words",
+            self.path.display(),
+            self.places,
+            self.features,
+            self.detector,
+            self.edges,
+            self.words
+        )
+    }
+}
+
+/// How a map's places are joined.
+#[derive(Debug, Clone, Copy)]
+pub enum Edges {
+    /// No edges.
+    None,
+    /// Edges from the poses by a rule.
+    Rule(EdgeRule),
+}
+
+impl std::fmt::Display for Edges {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Self::None => f.write_str("none"),
+            Self::Rule(EdgeRule::Grid) => f.write_str("grid"),
+            Self::Rule(EdgeRule::Knn(k)) => write!(f, "knn:{k}"),
+            Self::Rule(EdgeRule::Radius(m)) => write!(f, "radius:{m}"),
+        }
+    }
+}
+
+impl std::str::FromStr for Edges {
+    type Err = String;
+
+    /// `grid`, `knn:K`, `radius:M` or `none`.
+    fn from_str(s: &str) -> Result<Self, String> {
+        if s == "none" {
+            return Ok(Edges::None);
+        }
+        s.parse::<EdgeRule>().map(Edges::Rule).map_err(|_| {
+            "expected grid, knn:K (K >= 1), radius:M (M > 0 metres) or none".to_string()
+        })
+    }
+}
+
+/// A data set as `map build` reads it: the images, with their poses if the
+/// data set has them.
+struct Source {
+    dataset: Dataset,
+    /// Whether the entries' poses are real (`database_entries.csv` was there).
+    posed: bool,
+}
+
+fn load_source(dir: &Path) -> Result<Source> {
+    if !dir.is_dir() {
+        bail!("{}: no such data set folder", dir.display());
+    }
+    let info_path = dir.join(INFO_FILE);
+    if !info_path.is_file() {
+        bail!(
+            "{}: not a data set (no {INFO_FILE} with the image geometry)",
+            dir.display()
+        );
+    }
+    let text = std::fs::read_to_string(&info_path)
+        .with_context(|| format!("reading {}", info_path.display()))?;
+    let info: serde_json::Value = serde_json::from_str(&text)
+        .with_context(|| format!("{}: not JSON", info_path.display()))?;
+    if dir.join(ENTRIES_FILE).is_file() {
+        let dataset = Dataset::load(dir)?;
+        return Ok(Source {
+            dataset,
+            posed: true,
+        });
+    }
+    // Images only: every image file of the folder, by name, without a pose.
+    let parsed: DatasetInfo = serde_json::from_value(info)
+        .with_context(|| format!("{}: not a data set description", info_path.display()))?;
+    parsed
+        .geometry
+        .validate()
+        .with_context(|| info_path.display().to_string())?;
+    let mut files: Vec<PathBuf> = std::fs::read_dir(dir)
+        .with_context(|| format!("reading {}", dir.display()))?
+        .filter_map(|e| e.ok().map(|e| PathBuf::from(e.file_name())))
+        .filter(|p| {
+            p.extension()
+                .and_then(|e| e.to_str())
+                .is_some_and(|e| IMAGES.contains(&e.to_ascii_lowercase().as_str()))
+        })
+        .collect();
+    files.sort();
+    if files.is_empty() {
+        bail!("{}: the data set holds no image", dir.display());
+    }
+    let dataset = Dataset {
+        root: dir.to_path_buf(),
+        info: parsed,
+        entries: files
+            .into_iter()
+            .map(|file| DatasetEntry {
+                pose: Pose2::new(0.0, 0.0, 0.0),
+                z: 0.0,
+                file,
+            })
+            .collect(),
+    };
+    Ok(Source {
+        dataset,
+        posed: false,
+    })
+}
+
+/// Image file extensions of a data set without an entries file.
+const IMAGES: &[&str] = &["png", "jpg", "jpeg", "bmp", "pgm", "ppm", "tif", "tiff"];
+
+/// The vocabulary tree for about `words` words: branching at most 10, the
+/// fewest levels whose leaves reach `words`.
+fn vocabulary_config(words: u32) -> VocabularyConfig {
+    let words = f64::from(words.max(2));
+    let depth = (words.log10().ceil() as usize).max(1);
+    // The smallest branching with branching^depth >= words (10 at most, since
+    // 10^depth >= words); the epsilon keeps exact powers exact.
+    let branching = ((words.powf(1.0 / depth as f64) - 1e-9).ceil() as usize).clamp(2, 10);
+    VocabularyConfig {
+        branching,
+        depth,
+        ..VocabularyConfig::default()
+    }
+}
+
+/// At most `max` of the features, the most salient (DoG: strongest response;
+/// MSER: largest region), in their detection order.
+fn strongest(
+    located: Vec<(Region, Feature)>,
+    kind: DetectorKind,
+    max: Option<u32>,
+) -> Vec<Feature> {
+    let Some(max) = max.map(|m| m as usize).filter(|&m| m < located.len()) else {
+        return located.into_iter().map(|(_, f)| f).collect();
+    };
+    let salience = |r: &Region| match kind {
+        DetectorKind::Dog => r.response,
+        DetectorKind::Mser => r.area,
+    };
+    let mut order: Vec<usize> = (0..located.len()).collect();
+    // Stable: equal salience keeps the detection order.
+    order.sort_by(|&a, &b| salience(&located[b].0).total_cmp(&salience(&located[a].0)));
+    let mut keep = vec![false; located.len()];
+    for &i in &order[..max] {
+        keep[i] = true;
+    }
+    located
+        .into_iter()
+        .zip(keep)
+        .filter_map(|((_, f), k)| k.then_some(f))
+        .collect()
+}
+
+/// How `map build` drops duplicate features: as the localiser's default does,
+/// unless `--keep-duplicates`.
+fn dedup(options: &BuildOptions) -> Option<Duplicates> {
+    if options.keep_duplicates {
+        None
+    } else {
+        RecognizerConfig::default().duplicates
+    }
+}
+
+/// Builds the map `out` (which must not exist) from the data set `dataset`;
+/// `progress(done, total)` after each image. A failure removes the file.
+pub fn build_map(
+    dataset: &Path,
+    out: &Path,
+    options: &BuildOptions,
+    progress: &(dyn Fn(usize, usize) + Sync),
+) -> Result<Built> {
+    let source = load_source(dataset)?;
+    let ds = &source.dataset;
+    if let Edges::Rule(rule) = options.edges {
+        if !source.posed {
+            bail!(
+                "{}: the data set has no poses (no {ENTRIES_FILE}), and --edges {} needs them; use --edges none",
+                dataset.display(),
+                Edges::Rule(rule)
+            );
+        }
+    }
+    let mut names = std::collections::HashSet::new();
+    for e in &ds.entries {
+        if !names.insert(e.name()) {
+            bail!(
+                "{}: two images are named '{}' (a place is named after its image without the extension)",
+                dataset.display(),
+                e.name()
+            );
+        }
+    }
+    let extractor = Extractor {
+        orientation: options.orientation,
+        ..Extractor::new(options.detector)
+    };
+    let vocabulary = vocabulary_config(options.vocabulary_words);
+    let heights: Vec<f64> = ds.entries.iter().map(|e| e.z).collect();
+    let camera_height =
+        (source.posed && heights.iter().all(|&z| z == heights[0])).then(|| heights[0]);
+    let made = MapProvenance {
+        camera_height,
+        dataset: Some(ds.info.clone()),
+        duplicates: dedup(options).map(|d| DuplicatesRecord {
+            angle_deg: d.angle.to_degrees(),
+            scale_ratio: d.scale_ratio,
+        }),
+        edges: Some(options.edges.to_string()),
+        extractor: Some(serde_json::to_value(extractor).context("the extractor as JSON")?),
+        max_features: options.max_features,
+        vocabulary: Some(VocabularyRecord {
+            branching: vocabulary.branching,
+            depth: vocabulary.depth,
+            format: FORMAT.into(),
+            iterations: vocabulary.iterations,
+            max_training: vocabulary.max_training,
+            seed: vocabulary.seed,
+        }),
+    };
+    let writer = MapWriter::create(out, &made.to_record(options.detector.name()))?;
+    // The map is written only by this run from here on: a failure removes it
+    // (an interrupted build leaves a file that never loads, see the map crate).
+    match fill(writer, options, &source, &extractor, &vocabulary, progress) {
+        Ok(built) => Ok(built),
+        Err(e) => {
+            for suffix in ["", "-journal"] {
+                let mut p = out.as_os_str().to_os_string();
+                p.push(suffix);
+                let _ = std::fs::remove_file(PathBuf::from(p));
+            }
+            Err(e)
+        }
+    }
+}
+
+/// Extracts the features of every image and writes the places, edges and
+/// vocabulary; says what was written.
+fn fill(
+    mut writer: MapWriter,
+    options: &BuildOptions,
+    source: &Source,
+    extractor: &Extractor,
+    vocabulary: &VocabularyConfig,
+    progress: &(dyn Fn(usize, usize) + Sync),
+) -> Result<Built> {
+    let ds = &source.dataset;
+    let geometry = &ds.info.geometry;
+    let duplicates = dedup(options);
+    let done = AtomicUsize::new(0);
+    let total = ds.entries.len();
+    let features: Vec<Vec<Feature>> = with_threads(options.threads, || {
+        (0..ds.entries.len())
+            .into_par_iter()
+            .map(|i| {
+                let path = ds.image_path(i);
+                let img = GrayImage::load(&path)?;
+                let located = extractor
+                    .located(&img, geometry)
+                    .with_context(|| path.display().to_string())?;
+                progress(done.fetch_add(1, Ordering::Relaxed) + 1, total);
+                let located = match duplicates {
+                    Some(d) => {
+                        let kept = d.kept(&located, |(_, f)| f);
+                        let mut located = located.into_iter().map(Some).collect::<Vec<_>>();
+                        kept.into_iter().filter_map(|i| located[i].take()).collect()
+                    }
+                    None => located,
+                };
+                Ok(strongest(
+                    located,
+                    extractor.detector.kind,
+                    options.max_features,
+                ))
+            })
+            .collect::<Vec<Result<_>>>()
+            // The first failure in the data set's order, whichever thread met
+            // one first: the same error every run.
+            .into_iter()
+            .collect::<Result<Vec<_>>>()
+    })?;
+
+    let mut signatures = Vec::with_capacity(features.len());
+    let mut posed = Vec::new();
+    for (entry, features) in ds.entries.iter().zip(features) {
+        let mut place =
+            NewPlace::new(entry.name(), features).with_image(entry.file.display().to_string());
+        if source.posed {
+            place = place.with_pose(entry.pose).with_compass(entry.pose.heading);
+        }
+        let id = writer.add_place(&place)?;
+        if source.posed {
+            posed.push((id, entry.pose));
+        }
+        signatures.push(Signature::new(id, place.name, place.features));
+    }
+    let feature_count: usize = signatures.iter().map(|s| s.features.len()).sum();
+
+    let edges = match options.edges {
+        Edges::None => Vec::new(),
+        Edges::Rule(rule) => rule.edges(&posed),
+    };
+    for e in &edges {
+        writer.add_edge(e.a, e.b, e.weight)?;
+    }
+
+    let mut warnings = Vec::new();
+    let recognizer = PlaceRecognizer::new(signatures, RecognizerConfig::default())?;
+    let words = match recognizer.train_vocabulary(vocabulary) {
+        Ok(v) => {
+            writer.set_vocabulary(&StoredVocabulary {
+                format: FORMAT.into(),
+                words: v.words() as u64,
+                data: v.to_bytes(),
+            })?;
+            v.words()
+        }
+        Err(e) => {
+            warnings.push(format!(
+                "no vocabulary ({e}); localize will verify every place"
+            ));
+            0
+        }
+    };
+    let path = writer.finish()?;
+    Ok(Built {
+        path,
+        places: ds.entries.len(),
+        features: feature_count,
+        detector: extractor.detector.kind,
+        edges: edges.len(),
+        words,
+        warnings,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn vocabulary_sizes() {
+        let shape = |w| {
+            let c = vocabulary_config(w);
+            (c.branching, c.depth)
+        };
+        assert_eq!(shape(10_000), (10, 4));
+        assert_eq!(shape(1000), (10, 3));
+        assert_eq!(shape(500), (8, 3));
+        assert_eq!(shape(100), (10, 2));
+        assert_eq!(shape(20), (5, 2));
+        assert_eq!(shape(2), (2, 1));
+    }
+
+    #[test]
+    fn edge_rules_parse() {
+        assert!(matches!("none".parse::<Edges>(), Ok(Edges::None)));
+        assert!(matches!(
+            "knn:3".parse::<Edges>(),
+            Ok(Edges::Rule(EdgeRule::Knn(3)))
+        ));
+        assert_eq!(
+            "radius:1.5".parse::<Edges>().unwrap().to_string(),
+            "radius:1.5"
+        );
+        assert!("mesh".parse::<Edges>().unwrap_err().contains("knn:K"));
+    }
+}
