@@ -22,12 +22,17 @@ pub mod faults;
 pub mod handshake;
 pub mod identity;
 pub mod ptu;
+// The pseudo-terminal and the serial transport hand file descriptors to
+// the OS and to tokio: the only unsafe code of the workspace, each block with
+// its SAFETY comment.
+#[allow(unsafe_code)]
 pub mod pty;
 pub mod sim_link;
 pub mod sim_pioneer;
 pub mod sim_ptu;
 pub mod sip;
 pub mod traits;
+#[allow(unsafe_code)]
 pub mod transport;
 
 pub use driver::P2osRobot;
