@@ -23,262 +23,26 @@
 //! Every way out of [`Navigator::navigate`] stops the robot first.
 
 use std::f64::consts::FRAC_PI_2;
-use std::time::Duration;
 
 use cataglyph_core::angle::{angular_difference, wrap_pi};
 use cataglyph_core::Bearing;
-use cataglyph_homing::{ElevationBand, HomingController, HomingFailure, Snapshot, StepKind};
+use cataglyph_homing::{ElevationBand, Snapshot, StepKind};
 use cataglyph_robot::traits::{Compass, MobileBase};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
-use serde::Serialize;
 use tokio::time::Instant;
 
-use crate::motion::{drive, turn, DriveConfig, DriveOutcome};
+mod config;
+mod report;
+mod step;
+
+pub use config::{HomingSignal, NavConfig};
+pub use report::{LegReport, NavEvent, NavFailure, NavReport};
+
+use step::{Decision, Move, Signal, StepInput, StepSource};
+
+use crate::motion::{drive, turn, DriveOutcome};
 use crate::{NavError, NavMap, Observation, PanoramaSource};
-
-/// What gives a leg its direction and says "arrived".
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize)]
-#[serde(rename_all = "snake_case")]
-pub enum HomingSignal {
-    /// The paper: the ALV home vector (Eq. 5) of the band's features,
-    /// compass-aligned; arrival when the step, halved each time the home
-    /// vector turns back, falls below the arrival step.
-    Alv,
-    /// The direction towards the target place from the essential matrix of
-    /// the panorama against the target's signature (what localisation
-    /// computes anyway); arrival when the median parallax of the matches
-    /// falls below the arrival parallax, i.e. the two panoramas were taken
-    /// at one place. A step without a verified match falls back to the ALV.
-    #[default]
-    Essential,
-}
-
-impl std::str::FromStr for HomingSignal {
-    type Err = String;
-
-    fn from_str(s: &str) -> Result<Self, String> {
-        match s {
-            "alv" => Ok(Self::Alv),
-            "essential" => Ok(Self::Essential),
-            _ => Err(format!("homing signal '{s}': expected alv or essential")),
-        }
-    }
-}
-
-/// Settings of the loop.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct NavConfig {
-    /// What directs the legs and decides arrival.
-    pub signal: HomingSignal,
-    /// With [`HomingSignal::Essential`]: arrived at the goal when the median
-    /// parallax to its signature is below this, radians.
-    pub arrival_parallax: f64,
-    /// The same at a place on the way.
-    pub via_arrival_parallax: f64,
-    /// The nominal homing step, metres.
-    pub step: f64,
-    /// At the goal, the homing signal says "arrived" once the halved step is
-    /// below this, metres.
-    pub arrival_step: f64,
-    /// The same at a place on the way (coarser: the next leg starts there).
-    pub via_arrival_step: f64,
-    /// Which features home (Section 4.2: a band about the horizon homes best).
-    pub band: ElevationBand,
-    /// Empty projections in a row that a leg survives (the paper: five).
-    pub max_empty_in_row: u32,
-    /// Steps after which a leg has failed.
-    pub max_steps_per_leg: u32,
-    /// Global localisations after the first before the robot gives up.
-    pub max_relocalisations: u32,
-    /// The whole navigation's time budget.
-    pub max_duration: Duration,
-    /// Confirm each arrival by matching the place's signature.
-    pub confirm: bool,
-    /// A localisation whose best place is unambiguous and whose median
-    /// parallax is below this (radians) puts the robot at that place without a
-    /// homing leg.
-    pub at_place_parallax: f64,
-    /// How the base drives.
-    pub drive: DriveConfig,
-    /// Seed of the random steps.
-    pub seed: u64,
-}
-
-impl Default for NavConfig {
-    fn default() -> Self {
-        Self {
-            signal: HomingSignal::default(),
-            arrival_parallax: 1f64.to_radians(),
-            via_arrival_parallax: 2.5f64.to_radians(),
-            step: 0.25,
-            arrival_step: 0.07,
-            via_arrival_step: 0.13,
-            band: ElevationBand::AboutHorizon(10f64.to_radians()),
-            max_empty_in_row: 5,
-            max_steps_per_leg: 40,
-            max_relocalisations: 6,
-            max_duration: Duration::from_secs(30 * 60),
-            confirm: true,
-            at_place_parallax: 1.5f64.to_radians(),
-            drive: DriveConfig::default(),
-            seed: 1,
-        }
-    }
-}
-
-impl NavConfig {
-    fn check(&self) -> Result<(), NavError> {
-        let positive = |v: f64| v.is_finite() && v > 0.0;
-        if !(positive(self.step) && positive(self.arrival_step) && positive(self.via_arrival_step))
-        {
-            return Err(NavError::Config(
-                "step and arrival steps must be positive metres".into(),
-            ));
-        }
-        if self.arrival_step >= self.step || self.via_arrival_step >= self.step {
-            return Err(NavError::Config(format!(
-                "arrival steps ({} and {} m) must be below the step ({} m)",
-                self.arrival_step, self.via_arrival_step, self.step
-            )));
-        }
-        if !(positive(self.arrival_parallax)
-            && positive(self.via_arrival_parallax)
-            && positive(self.at_place_parallax))
-        {
-            return Err(NavError::Config(
-                "arrival and at-place parallaxes must be positive radians".into(),
-            ));
-        }
-        if !(positive(self.drive.speed) && positive(self.drive.creep)) {
-            return Err(NavError::Config("speeds must be positive".into()));
-        }
-        Ok(())
-    }
-}
-
-/// What the loop did, event by event (also emitted through `tracing`).
-#[derive(Debug, Clone, PartialEq, Serialize)]
-#[serde(tag = "event", rename_all = "snake_case")]
-pub enum NavEvent {
-    /// A global localisation.
-    Localised {
-        /// The best place.
-        place: String,
-        /// Its verified inliers.
-        inliers: usize,
-        /// Its share of all hypotheses' inliers.
-        probability: f64,
-        /// Whether the second best was close.
-        ambiguous: bool,
-        /// Median parallax, degrees (near 0: the robot stands at the place).
-        parallax_deg: f64,
-        /// Whether a homing leg to the place follows.
-        homing_there: bool,
-    },
-    /// A path to the goal.
-    Planned {
-        /// The places, from where the robot is to the goal.
-        path: Vec<String>,
-        /// Its length (the graph's weights), metres where poses are known.
-        length: f64,
-    },
-    /// A homing step.
-    Step {
-        /// The leg's number, from 0.
-        leg: usize,
-        /// The target place.
-        to: String,
-        /// The step's number in the leg, from 1.
-        step: u32,
-        /// What gave its direction.
-        signal: HomingSignal,
-        /// With the ALV: which of the paper's rules made the step.
-        kind: Option<StepKind>,
-        /// With the essential matrix: the median parallax to the target, degrees.
-        parallax_deg: Option<f64>,
-        /// Its direction in the compass frame, degrees.
-        direction_deg: f64,
-        /// The length driven, metres (odometry).
-        driven_m: f64,
-        /// Features in the band.
-        features: usize,
-        /// Length of the home vector, when one was computed.
-        home_magnitude: Option<f64>,
-    },
-    /// A leg ended.
-    Leg(LegReport),
-    /// The goal's signature confirmed where the robot stands.
-    Reached {
-        /// The goal.
-        goal: String,
-    },
-    /// The loop stopped the robot short of the goal.
-    Stopped {
-        /// Why.
-        reason: String,
-    },
-}
-
-/// One leg: homing from one place (or from where the robot was localised) to
-/// the next.
-#[derive(Debug, Clone, PartialEq, Serialize)]
-pub struct LegReport {
-    /// The place the leg began at; `None` for the leg after a localisation.
-    pub from: Option<String>,
-    /// The target.
-    pub to: String,
-    /// Homing steps driven.
-    pub steps: u32,
-    /// Seconds it took.
-    pub seconds: f64,
-    /// Whether the target's signature confirmed the arrival.
-    pub confirmed: bool,
-    /// Why the leg failed, if it did.
-    pub failure: Option<String>,
-}
-
-/// The account of one navigation.
-#[derive(Debug, Clone, PartialEq, Serialize, Default)]
-pub struct NavReport {
-    /// Whether the robot reached the goal (arrival confirmed, or homed to
-    /// without confirmation when confirmation is off).
-    pub reached: bool,
-    /// The goal place.
-    pub goal: String,
-    /// The places the robot homed to, in order (the first: where it was
-    /// localised).
-    pub path: Vec<String>,
-    /// The legs.
-    pub legs: Vec<LegReport>,
-    /// Everything that happened.
-    pub events: Vec<NavEvent>,
-    /// Why the navigation stopped short, if it did.
-    pub failure: Option<String>,
-    /// Seconds the navigation took.
-    pub seconds: f64,
-}
-
-/// A navigation that stopped short: the error, and the report up to there.
-#[derive(Debug)]
-pub struct NavFailure {
-    /// What stopped it.
-    pub error: NavError,
-    /// What happened until then.
-    pub report: Box<NavReport>,
-}
-
-impl std::fmt::Display for NavFailure {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        self.error.fmt(f)
-    }
-}
-
-impl std::error::Error for NavFailure {
-    fn source(&self) -> Option<&(dyn std::error::Error + 'static)> {
-        Some(&self.error)
-    }
-}
 
 /// The robot as the loop sees it.
 pub struct Robot<'a> {
@@ -530,7 +294,15 @@ impl<'m> Navigator<'m> {
             )));
         }
         run.report.path.push(target.name.clone());
-        let mut controller = HomingController::new(self.config.max_empty_in_row);
+        let mut source = Signal::for_leg(
+            self.config.signal,
+            self.map,
+            to,
+            &target.name,
+            home,
+            arrival.parallax,
+            self.config.max_empty_in_row,
+        );
         let mut step_length = self.config.step;
         let mut previous: Option<f64> = None;
         let mut steps = 0u32;
@@ -547,58 +319,33 @@ impl<'m> Navigator<'m> {
                 .compass
                 .compass_heading()
                 .ok_or_else(|| NavError::Lost("the compass gives no heading".into()))?;
-            let essential = self.config.signal == HomingSignal::Essential;
-            let obs = run.robot.panorama.acquire(essential).await?;
+            let obs = run
+                .robot
+                .panorama
+                .acquire(source.needs_descriptors())
+                .await?;
             let bearings: Vec<Bearing> = obs.features.iter().map(|f| f.bearing).collect();
             let current = Snapshot::new(in_band(&bearings, band), compass);
-            let verified = if essential {
-                self.map
-                    .recognizer()
-                    .localize_among(&obs.features, &[to])?
-                    .hypotheses
-                    .into_iter()
-                    .next()
-            } else {
-                None
-            };
-            let (direction, length, kind, home_magnitude, parallax) = match &verified {
-                Some(h) => {
-                    // At the place nearly every match is explained without a
-                    // baseline; a few far features seen without parallax are not
-                    // an arrival.
-                    if h.parallax < arrival.parallax && 2 * h.inliers >= h.matches {
-                        at_arrival = Some(obs);
-                        break None;
-                    }
-                    (
-                        wrap_pi(h.direction + compass),
-                        1.0,
-                        None,
-                        None,
-                        Some(h.parallax),
-                    )
+            let decided = source.step(StepInput {
+                features: &obs.features,
+                current: &current,
+                compass,
+                rng: &mut run.rng,
+            })?;
+            let Move {
+                direction,
+                length,
+                kind,
+                home_magnitude,
+                parallax,
+                signal,
+            } = match decided {
+                Decision::Arrived => {
+                    at_arrival = Some(obs);
+                    break None;
                 }
-                None => match controller.step(&current, &home, &mut run.rng) {
-                    Ok(s) => (
-                        s.direction,
-                        s.length,
-                        Some(s.kind),
-                        s.home.map(|h| h.magnitude()),
-                        None,
-                    ),
-                    Err(HomingFailure::EmptyHome) => {
-                        return Err(NavError::Map(format!(
-                            "place {} has no feature to home to",
-                            target.name
-                        )))
-                    }
-                    Err(e @ HomingFailure::EmptyProjections(_)) => break Some(e.to_string()),
-                },
-            };
-            let signal = if verified.is_some() {
-                HomingSignal::Essential
-            } else {
-                HomingSignal::Alv
+                Decision::Fail(why) => break Some(why),
+                Decision::Move(m) => m,
             };
             let directed = matches!(kind, None | Some(StepKind::Home));
             if directed {
@@ -697,6 +444,7 @@ fn in_band(bearings: &[Bearing], band: ElevationBand) -> Vec<Bearing> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::motion::DriveConfig;
 
     #[test]
     fn settings_that_cannot_work_are_refused() {

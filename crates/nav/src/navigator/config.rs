@@ -1,0 +1,130 @@
+//! The settings of the loop: which homing signal directs a leg, and the
+//! budgets, steps and thresholds.
+
+use std::time::Duration;
+
+use cataglyph_homing::ElevationBand;
+use serde::Serialize;
+
+use crate::motion::DriveConfig;
+use crate::NavError;
+
+/// What gives a leg its direction and says "arrived".
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum HomingSignal {
+    /// The paper: the ALV home vector (Eq. 5) of the band's features,
+    /// compass-aligned; arrival when the step, halved each time the home
+    /// vector turns back, falls below the arrival step.
+    Alv,
+    /// The direction towards the target place from the essential matrix of
+    /// the panorama against the target's signature (what localisation
+    /// computes anyway); arrival when the median parallax of the matches
+    /// falls below the arrival parallax, i.e. the two panoramas were taken
+    /// at one place. A step without a verified match falls back to the ALV.
+    #[default]
+    Essential,
+}
+
+impl std::str::FromStr for HomingSignal {
+    type Err = String;
+
+    fn from_str(s: &str) -> Result<Self, String> {
+        match s {
+            "alv" => Ok(Self::Alv),
+            "essential" => Ok(Self::Essential),
+            _ => Err(format!("homing signal '{s}': expected alv or essential")),
+        }
+    }
+}
+
+/// Settings of the loop.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct NavConfig {
+    /// What directs the legs and decides arrival.
+    pub signal: HomingSignal,
+    /// With [`HomingSignal::Essential`]: arrived at the goal when the median
+    /// parallax to its signature is below this, radians.
+    pub arrival_parallax: f64,
+    /// The same at a place on the way.
+    pub via_arrival_parallax: f64,
+    /// The nominal homing step, metres.
+    pub step: f64,
+    /// At the goal, the homing signal says "arrived" once the halved step is
+    /// below this, metres.
+    pub arrival_step: f64,
+    /// The same at a place on the way (coarser: the next leg starts there).
+    pub via_arrival_step: f64,
+    /// Which features home (Section 4.2: a band about the horizon homes best).
+    pub band: ElevationBand,
+    /// Empty projections in a row that a leg survives (the paper: five).
+    pub max_empty_in_row: u32,
+    /// Steps after which a leg has failed.
+    pub max_steps_per_leg: u32,
+    /// Global localisations after the first before the robot gives up.
+    pub max_relocalisations: u32,
+    /// The whole navigation's time budget.
+    pub max_duration: Duration,
+    /// Confirm each arrival by matching the place's signature.
+    pub confirm: bool,
+    /// A localisation whose best place is unambiguous and whose median
+    /// parallax is below this (radians) puts the robot at that place without a
+    /// homing leg.
+    pub at_place_parallax: f64,
+    /// How the base drives.
+    pub drive: DriveConfig,
+    /// Seed of the random steps.
+    pub seed: u64,
+}
+
+impl Default for NavConfig {
+    fn default() -> Self {
+        Self {
+            signal: HomingSignal::default(),
+            arrival_parallax: 1f64.to_radians(),
+            via_arrival_parallax: 2.5f64.to_radians(),
+            step: 0.25,
+            arrival_step: 0.07,
+            via_arrival_step: 0.13,
+            band: ElevationBand::AboutHorizon(10f64.to_radians()),
+            max_empty_in_row: 5,
+            max_steps_per_leg: 40,
+            max_relocalisations: 6,
+            max_duration: Duration::from_secs(30 * 60),
+            confirm: true,
+            at_place_parallax: 1.5f64.to_radians(),
+            drive: DriveConfig::default(),
+            seed: 1,
+        }
+    }
+}
+
+impl NavConfig {
+    pub(super) fn check(&self) -> Result<(), NavError> {
+        let positive = |v: f64| v.is_finite() && v > 0.0;
+        if !(positive(self.step) && positive(self.arrival_step) && positive(self.via_arrival_step))
+        {
+            return Err(NavError::Config(
+                "step and arrival steps must be positive metres".into(),
+            ));
+        }
+        if self.arrival_step >= self.step || self.via_arrival_step >= self.step {
+            return Err(NavError::Config(format!(
+                "arrival steps ({} and {} m) must be below the step ({} m)",
+                self.arrival_step, self.via_arrival_step, self.step
+            )));
+        }
+        if !(positive(self.arrival_parallax)
+            && positive(self.via_arrival_parallax)
+            && positive(self.at_place_parallax))
+        {
+            return Err(NavError::Config(
+                "arrival and at-place parallaxes must be positive radians".into(),
+            ));
+        }
+        if !(positive(self.drive.speed) && positive(self.drive.creep)) {
+            return Err(NavError::Config("speeds must be positive".into()));
+        }
+        Ok(())
+    }
+}

@@ -1,0 +1,131 @@
+//! What the loop tells: an event as each thing happens, the report of a run,
+//! and the failure that carries the report so far.
+
+use cataglyph_homing::StepKind;
+use serde::Serialize;
+
+use super::HomingSignal;
+use crate::NavError;
+
+/// What the loop did, event by event (also emitted through `tracing`).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+#[serde(tag = "event", rename_all = "snake_case")]
+pub enum NavEvent {
+    /// A global localisation.
+    Localised {
+        /// The best place.
+        place: String,
+        /// Its verified inliers.
+        inliers: usize,
+        /// Its share of all hypotheses' inliers.
+        probability: f64,
+        /// Whether the second best was close.
+        ambiguous: bool,
+        /// Median parallax, degrees (near 0: the robot stands at the place).
+        parallax_deg: f64,
+        /// Whether a homing leg to the place follows.
+        homing_there: bool,
+    },
+    /// A path to the goal.
+    Planned {
+        /// The places, from where the robot is to the goal.
+        path: Vec<String>,
+        /// Its length (the graph's weights), metres where poses are known.
+        length: f64,
+    },
+    /// A homing step.
+    Step {
+        /// The leg's number, from 0.
+        leg: usize,
+        /// The target place.
+        to: String,
+        /// The step's number in the leg, from 1.
+        step: u32,
+        /// What gave its direction.
+        signal: HomingSignal,
+        /// With the ALV: which of the paper's rules made the step.
+        kind: Option<StepKind>,
+        /// With the essential matrix: the median parallax to the target, degrees.
+        parallax_deg: Option<f64>,
+        /// Its direction in the compass frame, degrees.
+        direction_deg: f64,
+        /// The length driven, metres (odometry).
+        driven_m: f64,
+        /// Features in the band.
+        features: usize,
+        /// Length of the home vector, when one was computed.
+        home_magnitude: Option<f64>,
+    },
+    /// A leg ended.
+    Leg(LegReport),
+    /// The goal's signature confirmed where the robot stands.
+    Reached {
+        /// The goal.
+        goal: String,
+    },
+    /// The loop stopped the robot short of the goal.
+    Stopped {
+        /// Why.
+        reason: String,
+    },
+}
+
+/// One leg: homing from one place (or from where the robot was localised) to
+/// the next.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct LegReport {
+    /// The place the leg began at; `None` for the leg after a localisation.
+    pub from: Option<String>,
+    /// The target.
+    pub to: String,
+    /// Homing steps driven.
+    pub steps: u32,
+    /// Seconds it took.
+    pub seconds: f64,
+    /// Whether the target's signature confirmed the arrival.
+    pub confirmed: bool,
+    /// Why the leg failed, if it did.
+    pub failure: Option<String>,
+}
+
+/// The account of one navigation.
+#[derive(Debug, Clone, PartialEq, Serialize, Default)]
+pub struct NavReport {
+    /// Whether the robot reached the goal (arrival confirmed, or homed to
+    /// without confirmation when confirmation is off).
+    pub reached: bool,
+    /// The goal place.
+    pub goal: String,
+    /// The places the robot homed to, in order (the first: where it was
+    /// localised).
+    pub path: Vec<String>,
+    /// The legs.
+    pub legs: Vec<LegReport>,
+    /// Everything that happened.
+    pub events: Vec<NavEvent>,
+    /// Why the navigation stopped short, if it did.
+    pub failure: Option<String>,
+    /// Seconds the navigation took.
+    pub seconds: f64,
+}
+
+/// A navigation that stopped short: the error, and the report up to there.
+#[derive(Debug)]
+pub struct NavFailure {
+    /// What stopped it.
+    pub error: NavError,
+    /// What happened until then.
+    pub report: Box<NavReport>,
+}
+
+impl std::fmt::Display for NavFailure {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        self.error.fmt(f)
+    }
+}
+
+impl std::error::Error for NavFailure {
+    fn source(&self) -> Option<&(dyn std::error::Error + 'static)> {
+        Some(&self.error)
+    }
+}

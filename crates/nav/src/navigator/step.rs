@@ -1,0 +1,208 @@
+//! One step of a leg, by a homing signal. Each signal is a type behind
+//! [`StepSource`] ([`AlvStep`], [`EssentialStep`]) and [`Signal`] picks one
+//! for a leg, so that a new signal is a new type here and a line in
+//! [`Signal::for_leg`]: the loop around them (turning, driving, halving the
+//! step, arrival by step length, events) does not change.
+
+use cataglyph_core::angle::wrap_pi;
+use cataglyph_core::Feature;
+use cataglyph_homing::{HomingController, HomingFailure, Snapshot, StepKind};
+use rand_chacha::ChaCha8Rng;
+
+use super::HomingSignal;
+use crate::{NavError, NavMap};
+
+/// What a step sees: the panorama's features, the snapshot of those in the
+/// homing band (compass-aligned), the compass, and the run's random numbers.
+pub(super) struct StepInput<'a> {
+    /// Every feature of the panorama (with descriptors when the signal asked).
+    pub features: &'a [Feature],
+    /// The band's bearings with the compass heading.
+    pub current: &'a Snapshot,
+    /// The compass heading, radians.
+    pub compass: f64,
+    /// The run's seeded random numbers (the paper's random steps).
+    pub rng: &'a mut ChaCha8Rng,
+}
+
+/// Where to go next, in the world frame of the compass.
+pub(super) struct Move {
+    /// Direction, radians counter-clockwise from the compass's north.
+    pub direction: f64,
+    /// A factor of the current step length.
+    pub length: f64,
+    /// Which of the paper's rules made an ALV step (`None`: another signal).
+    pub kind: Option<StepKind>,
+    /// The home vector's length, for an ALV step.
+    pub home_magnitude: Option<f64>,
+    /// The median parallax of the verified matches, radians, for an
+    /// essential-matrix step.
+    pub parallax: Option<f64>,
+    /// The signal that made the step.
+    pub signal: HomingSignal,
+}
+
+/// What one step decided.
+pub(super) enum Decision {
+    /// The robot stands at the place: the leg has arrived, and the panorama
+    /// just taken (with descriptors) serves the confirmation.
+    Arrived,
+    /// Move.
+    Move(Move),
+    /// The leg cannot go on: why.
+    Fail(String),
+}
+
+/// A homing signal: it directs the steps of one leg.
+pub(super) trait StepSource {
+    /// Whether its panoramas need descriptors.
+    fn needs_descriptors(&self) -> bool;
+    /// The next step from what the robot sees now.
+    fn step(&mut self, input: StepInput<'_>) -> Result<Decision, NavError>;
+}
+
+/// The paper's ALV: the home vector (Eq. 5) of the band's bearings against the
+/// place's, compass-aligned, with its zero-vector and empty-projection rules.
+pub(super) struct AlvStep {
+    controller: HomingController,
+    home: Snapshot,
+    place: String,
+}
+
+impl AlvStep {
+    /// Homing to `home`, the snapshot of the place named `place`; at most
+    /// `max_empty_in_row` empty projections in a row.
+    pub fn new(home: Snapshot, place: &str, max_empty_in_row: u32) -> Self {
+        Self {
+            controller: HomingController::new(max_empty_in_row),
+            home,
+            place: place.to_string(),
+        }
+    }
+}
+
+impl StepSource for AlvStep {
+    fn needs_descriptors(&self) -> bool {
+        false
+    }
+
+    fn step(&mut self, input: StepInput<'_>) -> Result<Decision, NavError> {
+        match self.controller.step(input.current, &self.home, input.rng) {
+            Ok(s) => Ok(Decision::Move(Move {
+                direction: s.direction,
+                length: s.length,
+                kind: Some(s.kind),
+                home_magnitude: s.home.map(|h| h.magnitude()),
+                parallax: None,
+                signal: HomingSignal::Alv,
+            })),
+            Err(HomingFailure::EmptyHome) => Err(NavError::Map(format!(
+                "place {} has no feature to home to",
+                self.place
+            ))),
+            Err(e @ HomingFailure::EmptyProjections(_)) => Ok(Decision::Fail(e.to_string())),
+        }
+    }
+}
+
+/// The direction to the place from the essential matrix of the panorama
+/// against the place's signature; arrived when nearly every match is
+/// explained without a baseline (the median parallax is below the arrival
+/// parallax). A step without a verified match is the ALV's.
+pub(super) struct EssentialStep<'m> {
+    map: &'m NavMap,
+    to: u32,
+    arrival_parallax: f64,
+    fallback: AlvStep,
+}
+
+impl<'m> EssentialStep<'m> {
+    /// Homing to the place `to` of `map`, arrived below `arrival_parallax`
+    /// radians; `fallback` when nothing verifies.
+    pub fn new(map: &'m NavMap, to: u32, arrival_parallax: f64, fallback: AlvStep) -> Self {
+        Self {
+            map,
+            to,
+            arrival_parallax,
+            fallback,
+        }
+    }
+}
+
+impl StepSource for EssentialStep<'_> {
+    fn needs_descriptors(&self) -> bool {
+        true
+    }
+
+    fn step(&mut self, input: StepInput<'_>) -> Result<Decision, NavError> {
+        let verified = self
+            .map
+            .recognizer()
+            .localize_among(input.features, &[self.to])?
+            .hypotheses
+            .into_iter()
+            .next();
+        let Some(h) = verified else {
+            return self.fallback.step(input);
+        };
+        // At the place nearly every match is explained without a baseline; a
+        // few far features seen without parallax are not an arrival.
+        if h.parallax < self.arrival_parallax && 2 * h.inliers >= h.matches {
+            return Ok(Decision::Arrived);
+        }
+        Ok(Decision::Move(Move {
+            direction: wrap_pi(h.direction + input.compass),
+            length: 1.0,
+            kind: None,
+            home_magnitude: None,
+            parallax: Some(h.parallax),
+            signal: HomingSignal::Essential,
+        }))
+    }
+}
+
+/// The step source of one leg, by the configured signal.
+pub(super) enum Signal<'m> {
+    /// [`AlvStep`].
+    Alv(AlvStep),
+    /// [`EssentialStep`].
+    Essential(EssentialStep<'m>),
+}
+
+impl<'m> Signal<'m> {
+    /// The source of `signal` for a leg to the place `to` of `map` (named
+    /// `place`, snapshot `home`).
+    pub fn for_leg(
+        signal: HomingSignal,
+        map: &'m NavMap,
+        to: u32,
+        place: &str,
+        home: Snapshot,
+        arrival_parallax: f64,
+        max_empty_in_row: u32,
+    ) -> Self {
+        let alv = AlvStep::new(home, place, max_empty_in_row);
+        match signal {
+            HomingSignal::Alv => Self::Alv(alv),
+            HomingSignal::Essential => {
+                Self::Essential(EssentialStep::new(map, to, arrival_parallax, alv))
+            }
+        }
+    }
+}
+
+impl StepSource for Signal<'_> {
+    fn needs_descriptors(&self) -> bool {
+        match self {
+            Self::Alv(s) => s.needs_descriptors(),
+            Self::Essential(s) => s.needs_descriptors(),
+        }
+    }
+
+    fn step(&mut self, input: StepInput<'_>) -> Result<Decision, NavError> {
+        match self {
+            Self::Alv(s) => s.step(input),
+            Self::Essential(s) => s.step(input),
+        }
+    }
+}
