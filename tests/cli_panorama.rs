@@ -93,6 +93,7 @@ fn stitch_recovers_the_pans_and_writes_geometry_and_features() {
         files_in(&dir),
         ["features.json", "pano.json", "pano.png", "views"]
     );
+    std::fs::remove_dir_all(&dir).unwrap();
 }
 
 fn cataglyph_err(a: f64, b: f64) -> f64 {
@@ -153,6 +154,7 @@ fn bad_input_is_one_line_and_writes_nothing() {
             "nothing written for {full:?}"
         );
     }
+    std::fs::remove_dir_all(&dir).unwrap();
 }
 
 #[test]
@@ -223,4 +225,5 @@ fn unwrap_writes_a_strip_and_its_geometry() {
         "{err}"
     );
     assert!(!bad.exists() && !dir.join("bad.json").exists());
+    std::fs::remove_dir_all(&dir).unwrap();
 }

@@ -1,11 +1,13 @@
 //! The navigation loop of Cataglyph: the whole system of the paper.
 //!
 //! The robot localises in its place-signature map (Section 2.3), plans a path
-//! of places through the map's graph, and homes with the Average Landmark
-//! Vector from node to node (Section 2.4), each arrival checked by matching
-//! the place's signature. It runs on the traits of `cataglyph-robot`, so the
-//! same loop drives the Pioneer over P2OS, the protocol simulators over a
-//! pseudo-terminal, and the simulated robot of `cataglyph-sim`.
+//! of places through the map's graph, and homes from node to node, each
+//! arrival checked by matching the place's signature. A leg is directed by a
+//! homing signal ([`HomingSignal`]): the essential-matrix direction to the
+//! next place by default, or the paper's Average Landmark Vector (Section
+//! 2.4). It runs on the traits of `cataglyph-robot`, so the same loop drives
+//! the Pioneer over P2OS, the protocol simulators over a pseudo-terminal, and
+//! the simulated robot of `cataglyph-sim`.
 //!
 //! - [`source`]: where panoramas come from ([`PanoramaSource`]): a panoramic
 //!   camera, or a pan-tilt sweep ([`sweep`]);
