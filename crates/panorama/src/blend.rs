@@ -9,7 +9,7 @@ use std::f64::consts::{PI, TAU};
 use cataglyph_core::geometry::{Columns, ImageGeometry};
 use rayon::prelude::*;
 
-use crate::stitch::{Panorama, Registration};
+use crate::sequence::{Panorama, Registration};
 use crate::{Gray, PanoramaError, Result};
 
 /// How overlapping images are combined.

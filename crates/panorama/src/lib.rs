@@ -21,6 +21,7 @@ pub mod features;
 mod image;
 pub mod mirror;
 pub mod register;
+pub mod sequence;
 pub mod stitch;
 
 pub use crate::image::Gray;
