@@ -139,7 +139,6 @@ pub fn run(args: NavigateArgs) -> Result<()> {
             }
         }
     });
-    session.check(&job)?;
     let outcome = runtime.block_on(session.run(&job, printer))?;
     if let Some(path) = &args.trace {
         session.write_trace(path, &outcome)?;

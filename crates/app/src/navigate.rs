@@ -446,14 +446,7 @@ impl Session {
         })
         .context("the Pioneer simulator refused its configuration")?;
         let handle = Arc::new(spawn_pty(sim, job.seed).context("opening a pseudo-terminal")?);
-        let robot = P2osRobot::connect(
-            handle.address(),
-            P2osConfig {
-                stop_on_ctrl_c: true,
-                ..P2osConfig::default()
-            },
-        )
-        .await?;
+        let robot = connect(handle.address()).await?;
         let h = handle.clone();
         let truth: PoseSource = Arc::new(move || h.with(|s| s.truth()));
         let mut source = self.sim_camera(&world, dir.as_deref(), truth.clone())?;
@@ -519,16 +512,7 @@ impl Session {
             }
             (None, None) => Lens::Whole(self.geometry()?),
         };
-        let robot = Arc::new(
-            P2osRobot::connect(
-                device,
-                P2osConfig {
-                    stop_on_ctrl_c: true,
-                    ..P2osConfig::default()
-                },
-            )
-            .await?,
-        );
+        let robot = Arc::new(connect(device).await?);
         let mut cam = OpenCvCamera::open(CameraSource::parse(cam), CameraConfig::default()).await?;
         let mut source: Box<dyn PanoramaSource> = match lens {
             Lens::Sweep(ptu, focal) => {
@@ -684,6 +668,18 @@ impl Session {
         navigation_svg(path, &data)?;
         Ok(())
     }
+}
+
+/// The P2OS driver on `address`, sending STOP and CLOSE by itself on Ctrl-C.
+async fn connect(address: &str) -> Result<P2osRobot> {
+    Ok(P2osRobot::connect(
+        address,
+        P2osConfig {
+            stop_on_ctrl_c: true,
+            ..P2osConfig::default()
+        },
+    )
+    .await?)
 }
 
 /// The sweep of a camera `width` pixels wide with focal `focal` on the
