@@ -141,7 +141,7 @@ fn table(
         "{}: {} {} features (geometry {geometry_from}) against {} places of {}\n",
         args.panorama.display(),
         features,
-        extractor.detector.kind,
+        extractor.detector.kind(),
         map.places().len(),
         args.map.display()
     );

@@ -4,9 +4,10 @@
 use std::path::{Path, PathBuf};
 
 use anyhow::{bail, Context, Result};
+use cataglyph_core::geometry::ImageGeometry;
 use cataglyph_panorama::features::{sweep_features, DetectorKind, Extractor};
-use cataglyph_panorama::mirror::{unwrap, Mirror};
-use cataglyph_panorama::{stitch, temp_name, Gray, Pinhole, StitchOptions};
+use cataglyph_panorama::mirror::unwrap;
+use cataglyph_panorama::{stitch, temp_name, Gray, GrayFiles, Pinhole, StitchOptions};
 use clap::{Subcommand, ValueEnum};
 
 #[derive(Subcommand)]
@@ -188,7 +189,7 @@ pub fn run(cmd: PanoramaCommand) -> Result<()> {
                 let v = serde_json::json!({
                     "width": reg.width,
                     "rows": pano.image.height(),
-                    "focal": cam.focal,
+                    "focal": cam.fx,
                     "images": info["images"],
                     "coverage_deg": cov.coverage_deg,
                     "missing_deg": cov.missing_deg,
@@ -231,9 +232,10 @@ pub fn run(cmd: PanoramaCommand) -> Result<()> {
         } => {
             check_out(&out)?;
             let img = Gray::load(&image)?;
+            let size = (img.width(), img.height());
             let mirror = match elevations {
-                Some((a, b)) => Mirror::with_elevations(center, radii, a, b)?,
-                None => Mirror::with_horizon(center, radii, horizon)?,
+                Some(el) => ImageGeometry::mirror(size, center, radii, el)?,
+                None => ImageGeometry::mirror_with_horizon(size, center, radii, horizon)?,
             };
             let (strip, geometry) = unwrap(&img, &mirror)?;
             let info = cataglyph_core::dataset::DatasetInfo {

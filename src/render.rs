@@ -5,8 +5,9 @@ use std::path::PathBuf;
 use anyhow::{bail, Context, Result};
 use cataglyph_app::world::{load_scene, with_threads};
 use cataglyph_core::geometry::ImageGeometry;
+use cataglyph_core::Pinhole;
 use cataglyph_core::Pose2;
-use cataglyph_render::{presets, render_grid, save_png, GridSpec, Intrinsics, Supersample};
+use cataglyph_render::{presets, render_grid, save_png, GridSpec, Supersample};
 use clap::{Args, Subcommand};
 use indicatif::{ProgressBar, ProgressStyle};
 
@@ -134,7 +135,7 @@ pub struct CameraArgs {
 impl CameraArgs {
     fn geometry(&self) -> Result<ImageGeometry> {
         let g = if self.mirror {
-            mirror_geometry(self.mirror_size)
+            ImageGeometry::vardy_mirror(self.mirror_size)
         } else {
             if !(self.vfov > 0.0 && self.vfov < 180.0) {
                 bail!(
@@ -146,22 +147,6 @@ impl CameraArgs {
         };
         g.validate()?;
         Ok(g)
-    }
-}
-
-/// The mirror camera of Vardy's database, roughly: the ring from 45 degrees
-/// below the horizon (inner radius) to 30 degrees above (outer radius).
-fn mirror_geometry(size: u32) -> ImageGeometry {
-    let c = (f64::from(size) - 1.0) / 2.0;
-    ImageGeometry::Mirror {
-        width: size,
-        height: size,
-        center_x: c,
-        center_y: c,
-        inner_radius: f64::from(size) * 0.08,
-        outer_radius: f64::from(size) * 0.48,
-        inner_elevation_deg: -45.0,
-        outer_elevation_deg: 30.0,
     }
 }
 
@@ -316,7 +301,7 @@ pub fn run(cmd: RenderCommand) -> Result<()> {
             if !(fov > 0.0 && fov < 180.0) {
                 bail!("--fov must be above 0 and below 180 degrees, got {fov}");
             }
-            let k = Intrinsics::from_hfov(size.0, size.1, fov.to_radians());
+            let k = Pinhole::from_hfov(size.0, size.1, fov.to_radians());
             let ss = Supersample::new(supersample)?;
             let pose = Pose2::new(at.0, at.1, at.2.to_radians());
             std::fs::create_dir_all(&out).with_context(|| format!("creating {}", out.display()))?;

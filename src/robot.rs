@@ -123,7 +123,7 @@ fn print_state(robot: &P2osRobot, s: &BaseState, json: bool) -> Result<()> {
             "battery_v": s.battery_volts,
             "compass_deg": s.compass.map(f64::to_degrees),
             "motors": s.motors_enabled, "stalled": [s.stalled.0, s.stalled.1],
-            "link": s.link_stats,
+            "link": robot.decoder_stats(),
         });
         println!("{}", serde_json::to_string_pretty(&v)?);
     } else {

@@ -370,7 +370,7 @@ fn fill(
                 };
                 Ok(strongest(
                     located,
-                    extractor.detector.kind,
+                    extractor.detector.kind(),
                     options.max_features,
                 ))
             })
@@ -428,7 +428,7 @@ fn fill(
         path,
         places: ds.entries.len(),
         features: feature_count,
-        detector: extractor.detector.kind,
+        detector: extractor.detector.kind(),
         edges: edges.len(),
         words,
         warnings,

@@ -34,12 +34,12 @@ use cataglyph_nav::{
 };
 use cataglyph_panorama::Pinhole;
 use cataglyph_render::{Scene, World};
-use cataglyph_robot::acquisition::SweepPlan;
 use cataglyph_robot::camera::{CameraConfig, CameraSource, OpenCvCamera};
 use cataglyph_robot::sim_link::spawn_pty;
 use cataglyph_robot::sim_pioneer::{PioneerSim, PioneerSimConfig};
-use cataglyph_robot::traits::{Camera, Compass, MobileBase};
 use cataglyph_robot::{P2osConfig, P2osRobot, Ptu46, PtuConfig};
+use cataglyph_robot_api::acquisition::SweepPlan;
+use cataglyph_robot_api::{Camera, Compass, MobileBase};
 use cataglyph_sim::{
     CompassNoise, OdometryNoise, PanoramaCameraConfig, PoseSource, SimPanoramaCamera, SimRobot,
     SimRobotConfig,

@@ -84,10 +84,71 @@ pub enum ImageGeometry {
     },
 }
 
-/// A geometry that cannot describe an image.
+/// A geometry that cannot describe an image, or an image it does not describe.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
-#[error("invalid image geometry: {0}")]
-pub struct GeometryError(pub String);
+pub enum GeometryError {
+    /// No pixels.
+    #[error("invalid image geometry: size {width} x {height} is empty")]
+    Empty {
+        /// Width, pixels.
+        width: u32,
+        /// Height, pixels.
+        height: u32,
+    },
+    /// A cylinder's focal length that is not a positive number.
+    #[error("invalid image geometry: focal length {0} is not positive")]
+    Focal(f64),
+    /// A cylinder's horizon row that is not a number.
+    #[error("invalid image geometry: horizon row is not a number")]
+    HorizonRow,
+    /// An equirectangular band that is not a range of elevations.
+    #[error("invalid image geometry: elevations {top} (top) and {bottom} (bottom) are not a range within +-90")]
+    Elevations {
+        /// Top elevation, degrees.
+        top: f64,
+        /// Bottom elevation, degrees.
+        bottom: f64,
+    },
+    /// A mirror's centre, radius or elevation that is not a number.
+    #[error("invalid image geometry: a mirror value is not a number")]
+    MirrorNotANumber,
+    /// Mirror radii that are not `0 <= inner < outer`.
+    #[error("invalid image geometry: radii {inner}, {outer} are not 0 <= inner < outer")]
+    Radii {
+        /// Inner radius, pixels.
+        inner: f64,
+        /// Outer radius, pixels.
+        outer: f64,
+    },
+    /// A horizon radius that is not a positive number.
+    #[error("invalid image geometry: the horizon radius must be positive, got {0}")]
+    Horizon(f64),
+    /// Mirror elevations that are equal or beyond the poles.
+    #[error("invalid image geometry: mirror elevations must differ and lie within +-90 degrees")]
+    MirrorElevations,
+    /// A ring that reaches outside the image.
+    #[error("invalid image geometry: the ring of radius {radius} does not fit the {width} x {height} image")]
+    RingOutside {
+        /// Outer radius, pixels.
+        radius: f64,
+        /// Image width, pixels.
+        width: u32,
+        /// Image height, pixels.
+        height: u32,
+    },
+    /// An image of another size than the geometry's.
+    #[error("invalid image geometry: the geometry is for {expected_width} x {expected_height} pixels but the image is {width} x {height}")]
+    SizeMismatch {
+        /// The geometry's width.
+        expected_width: u32,
+        /// The geometry's height.
+        expected_height: u32,
+        /// The image's width.
+        width: u32,
+        /// The image's height.
+        height: u32,
+    },
+}
 
 impl ImageGeometry {
     /// A cylindrical panorama of `width` x `rows` pixels covering `vfov` radians
@@ -100,6 +161,65 @@ impl ImageGeometry {
             focal: f64::from(rows) / 2.0 / (vfov / 2.0).tan(),
             horizon_row,
             columns: Columns::Clockwise,
+        }
+    }
+
+    /// A mirror image of `width` x `height` pixels: the ring around `center`
+    /// (column, row) between the radii `(inner, outer)`, with the elevations
+    /// `(inner, outer)` in degrees at them (elevation linear in the radius).
+    pub fn mirror(
+        (width, height): (u32, u32),
+        center: (f64, f64),
+        radii: (f64, f64),
+        elevations_deg: (f64, f64),
+    ) -> Result<Self, GeometryError> {
+        let g = Self::Mirror {
+            width,
+            height,
+            center_x: center.0,
+            center_y: center.1,
+            inner_radius: radii.0,
+            outer_radius: radii.1,
+            inner_elevation_deg: elevations_deg.0,
+            outer_elevation_deg: elevations_deg.1,
+        };
+        g.validate()?;
+        Ok(g)
+    }
+
+    /// A mirror image whose elevation is zero at the radius `horizon` and
+    /// grows outwards at one horizon pixel per radius pixel (square pixels at
+    /// the horizon: one radian per `horizon` pixels), the usual shape of a
+    /// mirror looking down on itself. Where the mirror's elevations are known,
+    /// use [`ImageGeometry::mirror`].
+    pub fn mirror_with_horizon(
+        size: (u32, u32),
+        center: (f64, f64),
+        radii: (f64, f64),
+        horizon: f64,
+    ) -> Result<Self, GeometryError> {
+        if !(horizon.is_finite() && horizon > 0.0) {
+            return Err(GeometryError::Horizon(horizon));
+        }
+        let el = |r: f64| ((r - horizon) / horizon).to_degrees();
+        Self::mirror(size, center, radii, (el(radii.0), el(radii.1)))
+    }
+
+    /// The mirror camera of Vardy's image database, roughly, on a square
+    /// image of `size` pixels: the ring centred in the image from 8 % of the
+    /// size (45 degrees below the horizon) to 48 % (30 degrees above). What
+    /// the renderer's and the simulated robot's mirror cameras use by default.
+    pub fn vardy_mirror(size: u32) -> Self {
+        let c = (f64::from(size) - 1.0) / 2.0;
+        Self::Mirror {
+            width: size,
+            height: size,
+            center_x: c,
+            center_y: c,
+            inner_radius: f64::from(size) * 0.08,
+            outer_radius: f64::from(size) * 0.48,
+            inner_elevation_deg: -45.0,
+            outer_elevation_deg: 30.0,
         }
     }
 
@@ -133,20 +253,22 @@ impl ImageGeometry {
     /// Checks that the numbers describe an image: positive sizes, finite values,
     /// a ring inside the image.
     pub fn validate(&self) -> Result<(), GeometryError> {
-        let err = |m: String| Err(GeometryError(m));
         let (w, h) = self.size();
         if w == 0 || h == 0 {
-            return err(format!("size {w} x {h} is empty"));
+            return Err(GeometryError::Empty {
+                width: w,
+                height: h,
+            });
         }
         match *self {
             Self::Cylindrical {
                 focal, horizon_row, ..
             } => {
                 if !(focal.is_finite() && focal > 0.0) {
-                    return err(format!("focal length {focal} is not positive"));
+                    return Err(GeometryError::Focal(focal));
                 }
                 if !horizon_row.is_finite() {
-                    return err("horizon row is not a number".into());
+                    return Err(GeometryError::HorizonRow);
                 }
             }
             Self::Equirectangular {
@@ -155,9 +277,7 @@ impl ImageGeometry {
                 ..
             } => {
                 if !(t.is_finite() && b.is_finite() && t > b && t <= 90.0 && b >= -90.0) {
-                    return err(format!(
-                        "elevations {t} (top) and {b} (bottom) are not a range within +-90"
-                    ));
+                    return Err(GeometryError::Elevations { top: t, bottom: b });
                 }
             }
             Self::Mirror {
@@ -178,28 +298,31 @@ impl ImageGeometry {
                     outer_elevation_deg,
                 ];
                 if vals.iter().any(|v| !v.is_finite()) {
-                    return err("a mirror value is not a number".into());
+                    return Err(GeometryError::MirrorNotANumber);
                 }
                 if !(inner_radius >= 0.0 && outer_radius > inner_radius) {
-                    return err(format!(
-                        "radii {inner_radius}, {outer_radius} are not 0 <= inner < outer"
-                    ));
+                    return Err(GeometryError::Radii {
+                        inner: inner_radius,
+                        outer: outer_radius,
+                    });
                 }
                 if inner_elevation_deg == outer_elevation_deg
                     || inner_elevation_deg.abs() > 90.0
                     || outer_elevation_deg.abs() > 90.0
                 {
-                    return err("mirror elevations must differ and lie within +-90 degrees".into());
+                    return Err(GeometryError::MirrorElevations);
                 }
-                let (w, h) = (f64::from(w), f64::from(h));
+                let (wf, hf) = (f64::from(w), f64::from(h));
                 if center_x - outer_radius < -0.5
                     || center_y - outer_radius < -0.5
-                    || center_x + outer_radius > w - 0.5
-                    || center_y + outer_radius > h - 0.5
+                    || center_x + outer_radius > wf - 0.5
+                    || center_y + outer_radius > hf - 0.5
                 {
-                    return err(format!(
-                        "the ring of radius {outer_radius} does not fit the {w} x {h} image"
-                    ));
+                    return Err(GeometryError::RingOutside {
+                        radius: outer_radius,
+                        width: w,
+                        height: h,
+                    });
                 }
             }
         }
@@ -210,9 +333,12 @@ impl ImageGeometry {
     pub fn check_image_size(&self, width: u32, height: u32) -> Result<(), GeometryError> {
         let (w, h) = self.size();
         if (w, h) != (width, height) {
-            return Err(GeometryError(format!(
-                "the geometry is for {w} x {h} pixels but the image is {width} x {height}"
-            )));
+            return Err(GeometryError::SizeMismatch {
+                expected_width: w,
+                expected_height: h,
+                width,
+                height,
+            });
         }
         Ok(())
     }
@@ -412,6 +538,47 @@ mod tests {
         let up = g.pixel_to_bearing(320.0, 240.0 - r).unwrap();
         assert!(angular_difference(up.azimuth, std::f64::consts::FRAC_PI_2) < 1e-12);
         assert!(g.pixel_to_bearing(320.0, 240.0).is_none());
+    }
+
+    #[test]
+    fn mirror_constructors() {
+        let g = ImageGeometry::mirror_with_horizon((201, 201), (100.0, 100.0), (20.0, 90.0), 60.0)
+            .unwrap();
+        assert!((g.horizon_radius().unwrap() - 60.0).abs() < 1e-9);
+        let ImageGeometry::Mirror {
+            outer_elevation_deg,
+            ..
+        } = g
+        else {
+            panic!("{g:?}")
+        };
+        assert!((outer_elevation_deg - (30.0f64 / 60.0).to_degrees()).abs() < 1e-9);
+        let ring = |size, radii, horizon| {
+            ImageGeometry::mirror_with_horizon(size, (100.0, 100.0), radii, horizon)
+        };
+        assert!(matches!(
+            ring((201, 201), (90.0, 20.0), 60.0),
+            Err(GeometryError::Radii { .. })
+        ));
+        assert_eq!(
+            ring((201, 201), (20.0, 90.0), -1.0),
+            Err(GeometryError::Horizon(-1.0))
+        );
+        assert!(matches!(
+            ring((150, 150), (20.0, 90.0), 60.0),
+            Err(GeometryError::RingOutside { .. })
+        ));
+        let v = ImageGeometry::vardy_mirror(400);
+        v.validate().unwrap();
+        assert_eq!(
+            ImageGeometry::mirror(
+                (400, 400),
+                (199.5, 199.5),
+                (0.08 * 400.0, 0.48 * 400.0),
+                (-45.0, 30.0)
+            ),
+            Ok(v)
+        );
     }
 
     #[test]

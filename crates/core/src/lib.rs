@@ -12,15 +12,19 @@
 
 pub mod angle;
 mod bearing;
+pub mod camera;
 pub mod data;
 pub mod dataset;
 mod feature;
 pub mod geometry;
+pub mod image;
 mod pose;
 mod signature;
 
 pub use bearing::Bearing;
+pub use camera::Pinhole;
 pub use feature::{Descriptor, Feature};
+pub use image::Gray;
 pub use pose::Pose2;
 pub use signature::Signature;
 

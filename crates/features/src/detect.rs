@@ -238,27 +238,86 @@ pub fn pyramid_level(size: f64, dog: &DogParams) -> (i32, i32) {
     (octave.min(30.0) as i32, layer.clamp(0, layers))
 }
 
-/// A detector and its parameters.
+/// A detector and its parameters: MSER regions (described by OpenCV's SIFT
+/// with its default parameters) or DoG keypoints (detected and described by
+/// SIFT with these parameters).
+///
+/// In files it is the record `{"kind": "mser" | "dog", "mser": {..}, "dog":
+/// {..}}` that maps have always carried: both parameter sets, the unused one
+/// at its defaults. A record whose unused set is not the default is refused
+/// (those parameters would silently do nothing).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-pub struct Detector {
-    /// Which detector.
-    pub kind: DetectorKind,
-    /// MSER parameters (used when `kind` is MSER).
+#[serde(into = "DetectorRecord", try_from = "DetectorRecord")]
+pub enum Detector {
+    /// Maximally Stable Extremal Regions.
+    Mser(MserParams),
+    /// Extrema of differences of Gaussians.
+    Dog(DogParams),
+}
+
+/// The file form of a [`Detector`].
+#[derive(Serialize, Deserialize)]
+struct DetectorRecord {
+    kind: DetectorKind,
     #[serde(default)]
-    pub mser: MserParams,
-    /// DoG parameters (used when `kind` is DoG; SIFT descriptors of either use
-    /// its defaults).
+    mser: MserParams,
     #[serde(default)]
-    pub dog: DogParams,
+    dog: DogParams,
+}
+
+impl From<Detector> for DetectorRecord {
+    fn from(d: Detector) -> Self {
+        let (mser, dog) = match d {
+            Detector::Mser(p) => (p, DogParams::default()),
+            Detector::Dog(p) => (MserParams::default(), p),
+        };
+        DetectorRecord {
+            kind: d.kind(),
+            mser,
+            dog,
+        }
+    }
+}
+
+impl TryFrom<DetectorRecord> for Detector {
+    type Error = String;
+    fn try_from(r: DetectorRecord) -> Result<Self, Self::Error> {
+        match r.kind {
+            DetectorKind::Mser if r.dog != DogParams::default() => Err(
+                "an MSER detector with DoG parameters: they apply to the dog detector only".into(),
+            ),
+            DetectorKind::Dog if r.mser != MserParams::default() => Err(
+                "a DoG detector with MSER parameters: they apply to the mser detector only".into(),
+            ),
+            DetectorKind::Mser => Ok(Detector::Mser(r.mser)),
+            DetectorKind::Dog => Ok(Detector::Dog(r.dog)),
+        }
+    }
 }
 
 impl Detector {
     /// A detector with OpenCV's default parameters.
     pub fn new(kind: DetectorKind) -> Self {
-        Self {
-            kind,
-            mser: MserParams::default(),
-            dog: DogParams::default(),
+        match kind {
+            DetectorKind::Mser => Detector::Mser(MserParams::default()),
+            DetectorKind::Dog => Detector::Dog(DogParams::default()),
+        }
+    }
+
+    /// Which detector.
+    pub fn kind(&self) -> DetectorKind {
+        match self {
+            Detector::Mser(_) => DetectorKind::Mser,
+            Detector::Dog(_) => DetectorKind::Dog,
+        }
+    }
+
+    /// The SIFT parameters that describe the regions: the DoG detector's own,
+    /// OpenCV's defaults for MSER regions.
+    fn sift_params(&self) -> DogParams {
+        match self {
+            Detector::Mser(_) => DogParams::default(),
+            Detector::Dog(p) => *p,
         }
     }
 
@@ -268,7 +327,7 @@ impl Detector {
     /// allocate them again and fault in their pages, which cost half as much
     /// as the detection itself.
     fn with_mser<R>(
-        &self,
+        params: MserParams,
         f: impl FnOnce(&mut opencv::core::Ptr<MSER>) -> Result<R, FeatureError>,
     ) -> Result<R, FeatureError> {
         thread_local! {
@@ -278,15 +337,14 @@ impl Detector {
         KEPT.with(|kept| {
             let mut kept = kept.borrow_mut();
             let mser = match &mut *kept {
-                Some((params, mser)) if *params == self.mser => mser,
-                slot => &mut slot.insert((self.mser, self.new_mser()?)).1,
+                Some((kept, mser)) if *kept == params => mser,
+                slot => &mut slot.insert((params, Self::new_mser(params)?)).1,
             };
             f(mser)
         })
     }
 
-    fn new_mser(&self) -> Result<opencv::core::Ptr<MSER>, FeatureError> {
-        let p = self.mser;
+    fn new_mser(p: MserParams) -> Result<opencv::core::Ptr<MSER>, FeatureError> {
         Ok(MSER::create(
             p.delta,
             p.min_area,
@@ -301,7 +359,7 @@ impl Detector {
     }
 
     fn sift(&self) -> Result<opencv::core::Ptr<SIFT>, FeatureError> {
-        let p = self.dog;
+        let p = self.sift_params();
         Ok(SIFT::create(
             p.n_features,
             p.n_octave_layers,
@@ -313,17 +371,19 @@ impl Detector {
 
     /// The regions of an 8-bit grey matrix, without descriptors.
     pub(crate) fn regions(&self, mat: &Mat) -> Result<Vec<Region>, FeatureError> {
-        match self.kind {
-            DetectorKind::Mser => {
+        match *self {
+            Detector::Mser(params) => {
                 let (mut points, mut boxes) =
                     (Vector::<Vector<Point>>::new(), Vector::<Rect>::new());
-                self.with_mser(|mser| Ok(mser.detect_regions(mat, &mut points, &mut boxes)?))?;
+                Self::with_mser(params, |mser| {
+                    Ok(mser.detect_regions(mat, &mut points, &mut boxes)?)
+                })?;
                 Ok(points
                     .iter()
                     .filter_map(|p| Region::from_points(p.as_slice()))
                     .collect())
             }
-            DetectorKind::Dog => {
+            Detector::Dog(_) => {
                 let mut kps = Vector::<KeyPoint>::new();
                 self.sift()?
                     .detect(mat, &mut kps, &opencv::core::no_array())?;
@@ -345,8 +405,8 @@ impl Detector {
         let mut sift = self.sift()?;
         let mut kps = Vector::<KeyPoint>::new();
         let mut desc = Mat::default();
-        let regions = match self.kind {
-            DetectorKind::Dog => {
+        let regions = match self {
+            Detector::Dog(_) => {
                 sift.detect_and_compute(
                     mat,
                     &opencv::core::no_array(),
@@ -365,13 +425,14 @@ impl Detector {
                 }
                 return Ok(out);
             }
-            DetectorKind::Mser => {
+            Detector::Mser(_) => {
                 let mut regions = self.regions(mat)?;
                 for r in &mut regions {
                     r.angle = orient(r);
                 }
+                let sift_params = self.sift_params();
                 for (i, r) in regions.iter().enumerate() {
-                    kps.push(r.keypoint(i, &self.dog)?);
+                    kps.push(r.keypoint(i, &sift_params)?);
                 }
                 sift.compute(mat, &mut kps, &mut desc)?;
                 regions
@@ -425,19 +486,45 @@ mod tests {
         assert!(first.len() >= 3, "{} regions", first.len());
         // Another image in between, and other parameters (a new MSER), change nothing.
         assert!(!mser.regions(&b).unwrap().is_empty());
-        let picky = Detector {
-            mser: MserParams {
-                min_area: 500,
-                ..MserParams::default()
-            },
-            ..mser
-        };
+        let picky = Detector::Mser(MserParams {
+            min_area: 500,
+            ..MserParams::default()
+        });
         let big = picky.regions(&a).unwrap();
         assert!(big.len() < first.len() && big.iter().all(|r| r.area >= 500.0));
         assert_eq!(mser.regions(&a).unwrap(), first);
         // Each thread keeps its own.
         let elsewhere = std::thread::scope(|s| s.spawn(|| mser.regions(&a).unwrap()).join());
         assert_eq!(elsewhere.unwrap(), first);
+    }
+
+    #[test]
+    fn detectors_keep_the_record_maps_have_always_carried() {
+        let mser = serde_json::to_value(Detector::new(DetectorKind::Mser)).unwrap();
+        assert_eq!(
+            mser,
+            serde_json::json!({
+                "kind": "mser",
+                "mser": serde_json::to_value(MserParams::default()).unwrap(),
+                "dog": serde_json::to_value(DogParams::default()).unwrap(),
+            })
+        );
+        let picky = Detector::Dog(DogParams {
+            contrast_threshold: 0.08,
+            ..DogParams::default()
+        });
+        let back: Detector = serde_json::from_str(&serde_json::to_string(&picky).unwrap()).unwrap();
+        assert_eq!(back, picky);
+        // Missing sets are the defaults; a set the detector does not use must be.
+        let dog: Detector = serde_json::from_str(r#"{"kind": "dog"}"#).unwrap();
+        assert_eq!(dog, Detector::new(DetectorKind::Dog));
+        let e = serde_json::from_str::<Detector>(r#"{"kind": "mser", "dog": {"sigma": 2.0}}"#)
+            .unwrap_err();
+        assert!(
+            e.to_string().contains("apply to the dog detector only"),
+            "{e}"
+        );
+        assert!(serde_json::from_str::<Detector>(r#"{"kind": "harris"}"#).is_err());
     }
 
     #[test]

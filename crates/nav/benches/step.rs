@@ -9,14 +9,13 @@ use std::path::PathBuf;
 use std::sync::Arc;
 
 use cataglyph_core::Pose2;
-use cataglyph_features::Extractor;
+use cataglyph_features::{Extractor, GrayImage};
 use cataglyph_localize::RecognizerConfig;
 use cataglyph_map::Map;
 use cataglyph_nav::source::frame_to_gray;
 use cataglyph_nav::{MapCamera, NavMap};
 use cataglyph_render::{presets, Scene, TextureSearch};
-use cataglyph_robot::tokio;
-use cataglyph_robot::traits::Camera;
+use cataglyph_robot_api::Camera;
 use cataglyph_sim::{PanoramaCameraConfig, PoseSource, SimPanoramaCamera};
 use criterion::{criterion_group, criterion_main, Criterion};
 
@@ -35,7 +34,8 @@ fn step(c: &mut Criterion) {
         .build()
         .unwrap();
     let frame = rt.block_on(cam.capture()).unwrap();
-    let image = frame_to_gray(&frame).unwrap();
+    let grey = frame_to_gray(&frame).unwrap();
+    let image = GrayImage::from_raw(grey.width(), grey.height(), grey.pixels()).unwrap();
     let bare = Extractor {
         descriptors: false,
         ..camera.extractor

@@ -8,7 +8,7 @@ use cataglyph_core::geometry::ImageGeometry;
 use cataglyph_features::{DetectorKind, Extractor};
 use cataglyph_map::{MapProvenance, Provenance};
 
-use crate::NavError;
+use crate::{MapProblem, NavError};
 
 /// The camera and features of a map.
 #[derive(Debug, Clone, PartialEq)]
@@ -28,8 +28,9 @@ impl MapCamera {
     /// extractor gets the recorded detector with its default parameters; an
     /// unknown detector or a recorded value that does not parse is an error.
     pub fn of(p: &Provenance) -> Result<Self, NavError> {
-        let bad = |what: &str, e: &dyn std::fmt::Display| {
-            NavError::Map(format!("the map's recorded {what} is not valid: {e}"))
+        let bad = |what: &'static str, e: &dyn std::fmt::Display| MapProblem::BadRecord {
+            what,
+            message: e.to_string(),
         };
         let made = MapProvenance::of(p).map_err(|e| bad("provenance", &e))?;
         let extractor = match made.extractor {
@@ -37,12 +38,10 @@ impl MapCamera {
                 serde_json::from_value::<Extractor>(v).map_err(|e| bad("feature extractor", &e))?
             }
             None => {
-                let kind: DetectorKind = p.detector.parse().map_err(|_| {
-                    NavError::Map(format!(
-                        "the map was built with the detector '{}', which this program does not have",
-                        p.detector
-                    ))
-                })?;
+                let kind: DetectorKind = p
+                    .detector
+                    .parse()
+                    .map_err(|_| MapProblem::UnknownDetector(p.detector.clone()))?;
                 Extractor::new(kind)
             }
         };
@@ -58,7 +57,7 @@ impl MapCamera {
         let camera_height = match made.camera_height {
             None => None,
             Some(h) if h.is_finite() && h > 0.0 => Some(h),
-            Some(h) => return Err(bad("camera height", &h)),
+            Some(h) => return Err(bad("camera height", &h).into()),
         };
         Ok(Self {
             extractor: Extractor {
@@ -105,7 +104,7 @@ mod tests {
     #[test]
     fn bare_and_bad_provenance() {
         let c = MapCamera::of(&Provenance::new("dog", serde_json::Value::Null)).unwrap();
-        assert_eq!(c.extractor.detector.kind, DetectorKind::Dog);
+        assert_eq!(c.extractor.detector.kind(), DetectorKind::Dog);
         assert!(c.geometry.is_none() && c.rendered_world().is_none());
         for p in [
             Provenance::new("sift-9000", json!({})),

@@ -26,7 +26,7 @@ pub mod source;
 pub mod sweep;
 
 pub use camera::MapCamera;
-pub use error::NavError;
+pub use error::{BlindFrame, ConfigProblem, LostReason, MapProblem, NavError};
 pub use navigator::{
     HomingSignal, LegReport, NavConfig, NavEvent, NavFailure, NavReport, Navigator, Robot,
 };

@@ -4,9 +4,9 @@
 use std::time::Duration;
 
 use cataglyph_core::angle::wrap_pi;
-use cataglyph_robot::traits::{BaseState, LinkState, MobileBase};
+use cataglyph_robot_api::{BaseState, LinkState, MobileBase};
 
-use crate::NavError;
+use crate::{ConfigProblem, LostReason, NavError};
 
 /// How the base drives a homing step.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -51,9 +51,9 @@ pub enum DriveOutcome {
 fn link_error(s: &BaseState) -> Option<NavError> {
     match &s.link {
         LinkState::Up => None,
-        LinkState::Lost(why) | LinkState::Closed(why) => Some(NavError::Lost(format!(
-            "the link to the base is down: {why}"
-        ))),
+        LinkState::Lost(why) | LinkState::Closed(why) => {
+            Some(LostReason::LinkDown(why.clone()).into())
+        }
     }
 }
 
@@ -64,12 +64,7 @@ fn blocked(s: &BaseState) -> bool {
 async fn next_state(base: &dyn MobileBase, cfg: &DriveConfig) -> Result<BaseState, NavError> {
     let s = tokio::time::timeout(cfg.state_timeout, base.next_state())
         .await
-        .map_err(|_| {
-            NavError::Lost(format!(
-                "no state from the base in {:.1} s",
-                cfg.state_timeout.as_secs_f64()
-            ))
-        })??;
+        .map_err(|_| LostReason::NoState(cfg.state_timeout))??;
     match link_error(&s) {
         Some(e) => Err(e),
         None => Ok(s),
@@ -96,9 +91,7 @@ pub async fn drive(
     cfg: &DriveConfig,
 ) -> Result<DriveOutcome, NavError> {
     if !(distance.is_finite() && distance >= 0.0) {
-        return Err(NavError::Config(format!(
-            "a drive of {distance} m: a distance is finite and not negative"
-        )));
+        return Err(ConfigProblem::Distance(distance).into());
     }
     let start = base.state();
     if let Some(e) = link_error(&start) {

@@ -9,7 +9,7 @@ use cataglyph_localize::{PlaceRecognizer, RecognizerConfig};
 use cataglyph_map::Map;
 use cataglyph_planner::Planner;
 
-use crate::NavError;
+use crate::{MapProblem, NavError};
 
 /// A recogniser over every signature of `map`, shortlisting with the map's
 /// vocabulary when it has one in the format this build reads (another format
@@ -63,11 +63,9 @@ impl NavMap {
     pub fn new(map: &Map, config: RecognizerConfig) -> Result<Self, NavError> {
         let mut places = Vec::with_capacity(map.places().len());
         for p in map.places() {
-            let compass = p.compass.ok_or_else(|| {
-                NavError::Map(format!(
-                    "place {} ({}) has no compass heading; ALV homing aligns every snapshot by the heading it was taken at",
-                    p.id, p.name
-                ))
+            let compass = p.compass.ok_or_else(|| MapProblem::NoCompass {
+                id: p.id,
+                name: p.name.clone(),
             })?;
             places.push(NavPlace {
                 id: p.id,
@@ -118,11 +116,7 @@ impl NavMap {
             Some(id) => id.parse().ok().and_then(|id| self.place(id)),
             None => self.place_named(spec),
         };
-        found.ok_or_else(|| {
-            NavError::Map(format!(
-                "no place '{spec}' in the map (give a place name, or #ID; `cataglyph map info` lists them)"
-            ))
-        })
+        found.ok_or_else(|| MapProblem::UnknownPlace(spec.to_string()).into())
     }
 
     /// The recogniser over every signature.

@@ -4,11 +4,11 @@
 //! the robot's frame (azimuth 0 = the robot's forward axis).
 
 use cataglyph_core::geometry::ImageGeometry;
-use cataglyph_core::Feature;
+use cataglyph_core::{Feature, Gray};
 use cataglyph_features::{Extractor, GrayImage};
-use cataglyph_robot::traits::{BoxFuture, Camera, Frame};
+use cataglyph_robot_api::{BoxFuture, Camera, Frame};
 
-use crate::NavError;
+use crate::{BlindFrame, NavError};
 
 /// The features of one panorama.
 #[derive(Debug, Clone, PartialEq)]
@@ -29,47 +29,37 @@ pub trait PanoramaSource: Send {
 /// other carry no image: a covered lens, a dead sensor, a lamp off.
 pub const BLANK_CONTRAST: u8 = 8;
 
-/// A grey image of a camera frame (BGR frames converted with the ITU-R 601
-/// weights); a frame without content is [`NavError::Blind`].
-pub fn frame_to_gray(frame: &Frame) -> Result<GrayImage, NavError> {
-    let pixels = frame.width as usize * frame.height as usize;
-    if frame.data.len() != pixels * frame.channels as usize || pixels == 0 {
-        return Err(NavError::Blind(format!(
-            "frame {} is {}x{}x{} with {} bytes",
-            frame.sequence,
-            frame.width,
-            frame.height,
-            frame.channels,
-            frame.data.len()
-        )));
-    }
-    let grey: Vec<u8> = match frame.channels {
-        1 => frame.data.clone(),
-        3 => frame
-            .data
-            .chunks_exact(3)
-            .map(|p| {
-                let v = 0.114 * f64::from(p[0]) + 0.587 * f64::from(p[1]) + 0.299 * f64::from(p[2]);
-                v.round() as u8
-            })
-            .collect(),
-        c => {
-            return Err(NavError::Blind(format!(
-                "frame {} has {c} channels; 1 or 3 expected",
-                frame.sequence
-            )))
+/// A grey image of a camera frame (colour converted by the core's one
+/// conversion, [`cataglyph_core::image::bgr_to_grey`]); a frame without
+/// content is [`NavError::Blind`].
+pub fn frame_to_gray(frame: &Frame) -> Result<Gray, NavError> {
+    if !matches!(frame.channels, 1 | 3 | 4) {
+        return Err(BlindFrame::Channels {
+            sequence: frame.sequence,
+            channels: frame.channels,
         }
-    };
-    let (lo, hi) = grey
-        .iter()
-        .fold((u8::MAX, u8::MIN), |(lo, hi), &v| (lo.min(v), hi.max(v)));
-    if hi - lo < BLANK_CONTRAST {
-        return Err(NavError::Blind(format!(
-            "frame {} is blank (every pixel between {lo} and {hi})",
-            frame.sequence
-        )));
+        .into());
     }
-    Ok(GrayImage::from_raw(frame.width, frame.height, &grey)?)
+    // With a valid channel count, what remains to refuse is a byte count
+    // that is not the frame's size, or no pixels.
+    let grey = Gray::from_interleaved(frame.width, frame.height, frame.channels, &frame.data)
+        .map_err(|_| BlindFrame::Malformed {
+            sequence: frame.sequence,
+            width: frame.width,
+            height: frame.height,
+            channels: frame.channels,
+            bytes: frame.data.len(),
+        })?;
+    let (lo, hi) = grey.range();
+    if hi - lo < BLANK_CONTRAST {
+        return Err(BlindFrame::Blank {
+            sequence: frame.sequence,
+            lo,
+            hi,
+        }
+        .into());
+    }
+    Ok(grey)
 }
 
 /// A camera whose every frame is a whole panorama of known geometry, column 0
@@ -96,7 +86,8 @@ impl PanoramaSource for PanoramicCamera {
     fn acquire(&mut self, describe: bool) -> BoxFuture<'_, Result<Observation, NavError>> {
         Box::pin(async move {
             let frame = self.camera.capture().await?;
-            let image = frame_to_gray(&frame)?;
+            let grey = frame_to_gray(&frame)?;
+            let image = GrayImage::from_raw(grey.width(), grey.height(), grey.pixels())?;
             let extractor = Extractor {
                 descriptors: describe,
                 ..self.extractor
@@ -107,7 +98,10 @@ impl PanoramaSource for PanoramicCamera {
             let features =
                 tokio::task::spawn_blocking(move || extractor.features(&image, &geometry))
                     .await
-                    .map_err(|e| NavError::Config(format!("feature extraction panicked: {e}")))??;
+                    .map_err(|e| NavError::Panicked {
+                        task: "feature extraction",
+                        message: e.to_string(),
+                    })??;
             Ok(Observation { features })
         })
     }
@@ -147,6 +141,6 @@ mod tests {
         data[5] = 255;
         data[6..9].copy_from_slice(&[255, 255, 255]);
         let g = frame_to_gray(&frame(3, data)).unwrap();
-        assert_eq!(g.to_raw().unwrap()[..3], [0, 76, 255]);
+        assert_eq!(g.pixels()[..3], [0, 76, 255]);
     }
 }

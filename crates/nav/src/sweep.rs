@@ -10,11 +10,11 @@ use cataglyph_features::Extractor;
 use cataglyph_panorama::features::sweep_features;
 use cataglyph_panorama::stitch::register_sequence;
 use cataglyph_panorama::{Gray, Pinhole, StitchOptions};
-use cataglyph_robot::acquisition::{sweep, SweepPlan};
-use cataglyph_robot::traits::{BoxFuture, Camera, MobileBase, PanTilt};
+use cataglyph_robot_api::acquisition::{sweep, SweepPlan};
+use cataglyph_robot_api::{BoxFuture, Camera, MobileBase, PanTilt};
 
 use crate::source::frame_to_gray;
-use crate::{NavError, Observation, PanoramaSource};
+use crate::{ConfigProblem, NavError, Observation, PanoramaSource};
 
 /// A pan-tilt camera as a panorama source.
 pub struct SweepSource {
@@ -60,11 +60,7 @@ impl PanoramaSource for SweepSource {
                 &self.plan,
             )
             .await?;
-            let first = taken
-                .frames
-                .first()
-                .ok_or_else(|| NavError::Config("the sweep took no view".into()))?
-                .azimuth;
+            let first = taken.frames.first().ok_or(ConfigProblem::NoView)?.azimuth;
             // The stitcher registers each image with the next around the
             // turn; the sweep takes them in the order the unit and the robot
             // reach them. Sorted by azimuth from the first view:
@@ -76,10 +72,7 @@ impl PanoramaSource for SweepSource {
             frames.sort_by(|a, b| a.0.total_cmp(&b.0));
             let images: Vec<Gray> = frames
                 .iter()
-                .map(|(_, f)| {
-                    let g = frame_to_gray(&f.frame)?;
-                    Ok(Gray::new(g.width(), g.height(), g.to_raw()?)?)
-                })
+                .map(|(_, f)| frame_to_gray(&f.frame))
                 .collect::<Result<_, NavError>>()?;
             // The pans relative to the first view are the registration's guess.
             let pans: Vec<f64> = frames.iter().map(|(p, _)| *p).collect();
@@ -93,7 +86,10 @@ impl PanoramaSource for SweepSource {
                 sweep_features(&images, &registration, &extractor)
             })
             .await
-            .map_err(|e| NavError::Config(format!("stitching panicked: {e}")))??;
+            .map_err(|e| NavError::Panicked {
+                task: "stitching",
+                message: e.to_string(),
+            })??;
             // Bearings on the panorama run from the first view: into the robot's frame.
             let features = features
                 .into_iter()

@@ -5,7 +5,6 @@ use cataglyph_core::Pose2;
 use cataglyph_nav::motion::{drive, turn, DriveConfig, DriveOutcome};
 use cataglyph_nav::NavError;
 use cataglyph_render::presets;
-use cataglyph_robot::tokio;
 use cataglyph_sim::{OdometryNoise, SimFaults, SimRobot, SimRobotConfig};
 
 fn robot(start: Pose2) -> SimRobot {

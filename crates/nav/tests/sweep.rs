@@ -5,15 +5,14 @@
 use std::sync::Arc;
 
 use cataglyph_core::angle::angular_difference;
+use cataglyph_core::Pinhole;
 use cataglyph_core::{Pose2, Signature};
 use cataglyph_features::{DetectorKind, Extractor};
 use cataglyph_localize::{PlaceRecognizer, RecognizerConfig};
 use cataglyph_nav::{PanoramaSource, PanoramicCamera, SweepSource};
-use cataglyph_panorama::Pinhole;
-use cataglyph_render::{presets, Intrinsics, Scene, TextureSearch};
-use cataglyph_robot::acquisition::SweepPlan;
-use cataglyph_robot::tokio;
-use cataglyph_robot::traits::MobileBase;
+use cataglyph_render::{presets, Scene, TextureSearch};
+use cataglyph_robot_api::acquisition::SweepPlan;
+use cataglyph_robot_api::MobileBase;
 use cataglyph_sim::{
     PanTiltCameraConfig, PanoramaCameraConfig, PoseSource, SimPanTilt, SimPanoramaCamera, SimRobot,
     SimRobotConfig,
@@ -49,7 +48,7 @@ fn a_sweep_localises_against_panoramic_signatures() {
         SimRobotConfig::default(),
     )
     .unwrap();
-    let intrinsics = Intrinsics::from_hfov(640, 480, 60f64.to_radians());
+    let intrinsics = Pinhole::from_hfov(640, 480, 60f64.to_radians());
     let (ptu, cam) = SimPanTilt::with_camera(
         scene.clone(),
         robot.truth_source(),
@@ -60,7 +59,7 @@ fn a_sweep_localises_against_panoramic_signatures() {
     )
     .unwrap();
     let base: Arc<dyn MobileBase> = Arc::new(robot.clone());
-    let pinhole = Pinhole::new(640, 480, intrinsics.fx).unwrap();
+    let pinhole = intrinsics;
     let mut sweep = SweepSource::new(
         Box::new(ptu),
         Box::new(cam),

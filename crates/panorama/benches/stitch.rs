@@ -5,8 +5,8 @@
 //! error against the renderer's truth.
 
 use cataglyph_core::Pose2;
-use cataglyph_panorama::{stitch, Gray, Pinhole, StitchOptions};
-use cataglyph_render::{presets, Intrinsics, Scene, Supersample, TextureSearch};
+use cataglyph_panorama::{stitch, Gray, GrayFiles, Pinhole, StitchOptions};
+use cataglyph_render::{presets, Scene, Supersample, TextureSearch};
 use criterion::{criterion_group, criterion_main, Criterion};
 use opencv::core::{Mat, Vector};
 use opencv::prelude::*;
@@ -17,10 +17,10 @@ use opencv::stitching::{
 
 const PANS: usize = 18;
 
-fn views() -> (Vec<Gray>, Intrinsics) {
+fn views() -> (Vec<Gray>, Pinhole) {
     let world = presets::load("robot-lab").expect("preset");
     let scene = Scene::new(&world, &TextureSearch::standard(None)).expect("textures");
-    let k = Intrinsics::from_hfov(640, 480, 60f64.to_radians());
+    let k = Pinhole::from_hfov(640, 480, 60f64.to_radians());
     let pose = Pose2::new(7.5, 4.0, 0.0);
     let imgs = (0..PANS)
         .map(|i| {
@@ -102,8 +102,7 @@ fn opencv_alignment(s: &opencv::core::Ptr<Stitcher>) -> Option<f64> {
 }
 
 fn bench(c: &mut Criterion) {
-    let (imgs, k) = views();
-    let cam = Pinhole::with_principal_point(640, 480, k.fx, k.cx, k.cy).expect("camera");
+    let (imgs, cam) = views();
     let opts = StitchOptions::default();
     let ours = stitch(&imgs, &cam, None, &opts).expect("stitch");
     let our_err = ours

@@ -53,7 +53,7 @@ pub fn compose(images: &[Gray], reg: Registration, blend: Blend) -> Result<Panor
                     if !(t0..=t1).contains(&theta) {
                         return None;
                     }
-                    let x = cam.cx + cam.focal * theta.tan();
+                    let x = cam.cx + cam.fx * theta.tan();
                     Some(ColumnMap {
                         x,
                         inv_cos: 1.0 / theta.cos(),
@@ -84,9 +84,7 @@ pub fn compose(images: &[Gray], reg: Registration, blend: Blend) -> Result<Panor
     let first = top.ceil();
     let last = bottom.floor();
     if last.is_nan() || first.is_nan() || last < first {
-        return Err(PanoramaError::BadInput(
-            "the images share no rows: the registration drifted too far vertically".into(),
-        ));
+        return Err(PanoramaError::NoCommonRows);
     }
     let rows = (last - first) as usize + 1;
     let mut pixels = vec![0u8; w * rows];
@@ -126,7 +124,7 @@ pub fn compose(images: &[Gray], reg: Registration, blend: Blend) -> Result<Panor
     let geometry = ImageGeometry::Cylindrical {
         width: reg.width,
         rows: rows as u32,
-        focal: cam.focal,
+        focal: cam.fx,
         // Image 0's principal point row, v = 0, is the horizon.
         horizon_row: cam.cy - first,
         columns: Columns::Clockwise,

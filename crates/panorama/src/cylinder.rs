@@ -1,86 +1,16 @@
-//! The pinhole camera and its cylindrical projection (Eq. 1 of the paper):
-//! `theta = atan(x / f)`, `v = y / sqrt(x^2 + f^2)`, with (x, y) relative to the
-//! principal point and f in pixels. A camera turning about its optical centre
-//! moves the projected image by a pure translation on the cylinder, which is
-//! what makes registration a translation (t_x, t_y).
+//! Warping onto the cylinder by the pinhole camera's projection (Eq. 1 of the
+//! paper, [`Pinhole::to_cylinder`]): `theta = atan(x / f)`, `v = y / sqrt(x^2
+//! + f^2)`, with (x, y) relative to the principal point and f in pixels. A
+//! camera turning about its optical centre moves the projected image by a
+//! pure translation on the cylinder, which is what makes registration a
+//! translation (t_x, t_y). The stitcher needs square pixels (one f):
+//! [`check_size`] checks it with the image size, and what follows it reads
+//! the focal length as `fx`.
 
+use cataglyph_core::Pinhole;
 use rayon::prelude::*;
 
 use crate::{Gray, PanoramaError, Result};
-
-/// A pinhole camera with square pixels: focal length and principal point in
-/// pixels, x to the right and y down as in a photograph.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Pinhole {
-    /// Focal length, pixels.
-    pub focal: f64,
-    /// Principal point, column.
-    pub cx: f64,
-    /// Principal point, row.
-    pub cy: f64,
-    /// Image width, pixels.
-    pub width: u32,
-    /// Image height, pixels.
-    pub height: u32,
-}
-
-impl Pinhole {
-    /// A camera with the principal point at the image centre.
-    pub fn new(width: u32, height: u32, focal: f64) -> Result<Self> {
-        let c = |n: u32| (f64::from(n) - 1.0) / 2.0;
-        Self::with_principal_point(width, height, focal, c(width), c(height))
-    }
-
-    /// A camera with its principal point at (cx, cy).
-    pub fn with_principal_point(
-        width: u32,
-        height: u32,
-        focal: f64,
-        cx: f64,
-        cy: f64,
-    ) -> Result<Self> {
-        if !(focal.is_finite() && focal > 0.0) {
-            return Err(PanoramaError::BadInput(format!(
-                "the focal length must be a positive number of pixels, got {focal}"
-            )));
-        }
-        if width == 0 || height == 0 || !cx.is_finite() || !cy.is_finite() {
-            return Err(PanoramaError::BadInput(format!(
-                "a {width} x {height} camera with principal point ({cx}, {cy}) is not a camera"
-            )));
-        }
-        Ok(Self {
-            focal,
-            cx,
-            cy,
-            width,
-            height,
-        })
-    }
-
-    /// Eq. 1: the cylinder coordinates (theta radians to the right, v down,
-    /// unit radius) of pixel (x, y).
-    pub fn to_cylinder(&self, x: f64, y: f64) -> (f64, f64) {
-        let (x, y) = (x - self.cx, y - self.cy);
-        ((x / self.focal).atan(), y / x.hypot(self.focal))
-    }
-
-    /// The inverse of Eq. 1: the pixel that projects to (theta, v); `None` for
-    /// |theta| >= 90 degrees, which the camera cannot see.
-    pub fn from_cylinder(&self, theta: f64, v: f64) -> Option<(f64, f64)> {
-        if theta.is_nan() || theta.abs() >= std::f64::consts::FRAC_PI_2 {
-            return None;
-        }
-        let x = self.focal * theta.tan();
-        Some((self.cx + x, self.cy + v * x.hypot(self.focal)))
-    }
-
-    /// The range of theta the image's columns cover (edges of the outer pixels).
-    pub fn theta_range(&self) -> (f64, f64) {
-        let t = |x: f64| ((x - self.cx) / self.focal).atan();
-        (t(-0.5), t(f64::from(self.width) - 0.5))
-    }
-}
 
 /// An image projected onto the cylinder: column u is at
 /// `theta = (u - u0) / scale`, row r at `v = (r - r0) / focal`; `mask` is 255
@@ -101,15 +31,13 @@ pub struct Warped {
     pub focal: f64,
 }
 
-/// Warps `img`, seen by `cam`, onto the cylinder of radius `cam.focal` with
+/// Warps `img`, seen by `cam`, onto the cylinder of radius `cam.fx` with
 /// `scale` columns per radian (normally `width / 2 pi` of the panorama, which
 /// is the focal length rounded to whole columns per turn).
 pub fn warp(img: &Gray, cam: &Pinhole, scale: f64) -> Result<Warped> {
     check_size(img, cam)?;
     if !(scale.is_finite() && scale > 0.0) {
-        return Err(PanoramaError::BadInput(format!(
-            "the cylinder's scale must be positive, got {scale}"
-        )));
+        return Err(PanoramaError::Scale(scale));
     }
     let (t0, t1) = cam.theta_range();
     let width = ((t1 - t0) * scale).ceil().max(1.0) as u32;
@@ -121,7 +49,7 @@ pub fn warp(img: &Gray, cam: &Pinhole, scale: f64) -> Result<Warped> {
     let cols: Vec<(f64, f64)> = (0..width)
         .map(|u| {
             let theta = (f64::from(u) - u0) / scale;
-            (cam.cx + cam.focal * theta.tan(), 1.0 / theta.cos())
+            (cam.cx + cam.fx * theta.tan(), 1.0 / theta.cos())
         })
         .collect();
     let mut pixels = vec![0u8; width as usize * height as usize];
@@ -145,20 +73,22 @@ pub fn warp(img: &Gray, cam: &Pinhole, scale: f64) -> Result<Warped> {
         u0,
         r0,
         scale,
-        focal: cam.focal,
+        focal: cam.fx,
     })
 }
 
-/// One clear error when an image is not the camera's size.
+/// One clear error when the camera is not one with square pixels, or an
+/// image is not its size.
 pub fn check_size(img: &Gray, cam: &Pinhole) -> Result<()> {
+    cam.validate()?;
+    cam.focal()?;
     if (img.width(), img.height()) != (cam.width, cam.height) {
-        return Err(PanoramaError::BadInput(format!(
-            "the images differ in size: {} x {} where the camera is {} x {}",
-            img.width(),
-            img.height(),
-            cam.width,
-            cam.height
-        )));
+        return Err(PanoramaError::ImageSize {
+            width: img.width(),
+            height: img.height(),
+            camera_width: cam.width,
+            camera_height: cam.height,
+        });
     }
     Ok(())
 }
@@ -190,7 +120,7 @@ mod tests {
         assert!(w.image.width() < 64, "a cylinder compresses the edges");
         // theta = 0 is the principal point's column: the same pixels there.
         let u = w.u0.round() as u32;
-        let x = cam.cx + cam.focal * ((f64::from(u) - w.u0) / w.scale).tan();
+        let x = cam.cx + cam.fx * ((f64::from(u) - w.u0) / w.scale).tan();
         for r in [0u32, 10, 47] {
             let expect = img.sample(x, f64::from(r)).unwrap();
             assert!((f32::from(w.image.get(u, r).unwrap()) - expect).abs() <= 0.5);
@@ -200,6 +130,11 @@ mod tests {
         assert_eq!(w.mask.get(u, 0), Some(255));
         let other = Gray::filled(10, 10, 0).unwrap();
         assert!(warp(&other, &cam, 40.0).is_err());
+        let tall = Pinhole { fy: 44.0, ..cam };
+        assert!(matches!(
+            warp(&img, &tall, 40.0),
+            Err(PanoramaError::Camera(_))
+        ));
     }
 
     proptest! {

@@ -26,8 +26,8 @@ struct Candidate {
 pub fn pixel_bearing(reg: &Registration, i: usize, x: f64, y: f64) -> Bearing {
     let cam = &reg.camera;
     let (theta, v) = cam.to_cylinder(x, y);
-    let row = reg.rows[i] + cam.focal * v;
-    Bearing::new(reg.pans[i] - theta, (-row / cam.focal).atan())
+    let row = reg.rows[i] + cam.fx * v;
+    Bearing::new(reg.pans[i] - theta, (-row / cam.fx).atan())
 }
 
 /// A geometry that carries a pixel of a pinhole image through the extractor's
@@ -96,7 +96,7 @@ pub fn sweep_features(
                         image: i,
                         feature: Feature {
                             bearing: pixel_bearing(reg, i, x, y),
-                            scale: size / cam.focal,
+                            scale: size / cam.fx,
                             descriptor: f.descriptor,
                         },
                     })
@@ -119,7 +119,7 @@ fn deduplicate(per_image: Vec<Vec<Candidate>>, reg: &Registration) -> Vec<Featur
             .unwrap_or(0)
     };
     // Two detections are one feature within 2 pixels (or a quarter of its size).
-    let pixel = 1.0 / reg.camera.focal;
+    let pixel = 1.0 / reg.camera.fx;
     let same = |a: &Feature, b: &Feature| {
         let tol = (2.0 * pixel).max(0.25 * a.scale.max(b.scale));
         let d = angular_difference(a.bearing.azimuth, b.bearing.azimuth)

@@ -3,7 +3,8 @@
 //! translation on it, stitched into a 360 degree strip; or a camera under a
 //! mirror, its ring image unwrapped.
 //!
-//! - [`cylinder`]: the pinhole camera and Eq. 1, forward and inverse; warping.
+//! - [`cylinder`]: warping onto the cylinder by the pinhole camera's Eq. 1
+//!   (the camera, [`Pinhole`], and the grey image, [`Gray`], are the core's).
 //! - [`register`]: translation from matched local features (robust fit).
 //! - [`correlate`]: the fallback, coarse-to-fine maximisation of normalised
 //!   correlation.
@@ -24,16 +25,54 @@ pub mod register;
 pub mod sequence;
 pub mod stitch;
 
-pub use crate::image::Gray;
-pub use cylinder::Pinhole;
+pub use crate::image::GrayFiles;
+pub use cataglyph_core::{Gray, Pinhole};
 pub use stitch::{stitch, Panorama, Registration, StitchOptions};
 
 /// What can go wrong acquiring a panorama.
 #[derive(Debug, thiserror::Error)]
 pub enum PanoramaError {
-    /// Input that cannot make a panorama (sizes, focal length, pans, radii).
-    #[error("{0}")]
-    BadInput(String),
+    /// A sequence without images.
+    #[error("no images to stitch")]
+    NoImages,
+    /// Pans given, but not one per image.
+    #[error("{pans} pan angles for {images} images")]
+    PanCount {
+        /// Pans given.
+        pans: usize,
+        /// Images given.
+        images: usize,
+    },
+    /// A pan that is not a number.
+    #[error("a pan angle is not a number")]
+    PanNotANumber,
+    /// An image of another size than the camera's.
+    #[error("the images differ in size: {width} x {height} where the camera is {camera_width} x {camera_height}")]
+    ImageSize {
+        /// The image's width.
+        width: u32,
+        /// The image's height.
+        height: u32,
+        /// The camera's width.
+        camera_width: u32,
+        /// The camera's height.
+        camera_height: u32,
+    },
+    /// A cylinder scale (columns per radian) that is not positive.
+    #[error("the cylinder's scale must be positive, got {0}")]
+    Scale(f64),
+    /// Registered images without a row in common.
+    #[error("the images share no rows: the registration drifted too far vertically")]
+    NoCommonRows,
+    /// A mirror operation given the geometry of another kind of image.
+    #[error("not a mirror image: the geometry is {0}")]
+    NotMirror(&'static str),
+    /// The camera is not a pinhole with square pixels.
+    #[error(transparent)]
+    Camera(#[from] cataglyph_core::camera::CameraError),
+    /// Pixels that do not make an image.
+    #[error(transparent)]
+    Image(#[from] cataglyph_core::image::ImageError),
     /// Two successive images could not be registered.
     #[error("images {from} and {to} do not overlap enough to register: {detail}")]
     NoOverlap {

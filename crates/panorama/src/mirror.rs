@@ -13,86 +13,40 @@ use rayon::prelude::*;
 
 use crate::{Gray, PanoramaError, Result};
 
-/// Where the panorama lies on a mirror image: the ring's centre and radii, and
-/// the elevations at its two radii (elevation linear in the radius, as in the
-/// core's mirror geometry).
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Mirror {
-    /// Centre, column.
-    pub center_x: f64,
-    /// Centre, row.
-    pub center_y: f64,
-    /// Inner radius of the useful ring, pixels.
-    pub inner_radius: f64,
-    /// Outer radius, pixels.
-    pub outer_radius: f64,
-    /// Elevation at the inner radius, degrees.
-    pub inner_elevation_deg: f64,
-    /// Elevation at the outer radius, degrees.
-    pub outer_elevation_deg: f64,
+/// The ring of a mirror geometry: inner and outer radius, elevations at them
+/// (degrees) and the radius of zero elevation; an error for other geometries
+/// and for an image of another size.
+struct Ring {
+    inner_radius: f64,
+    outer_radius: f64,
+    inner_elevation_deg: f64,
+    outer_elevation_deg: f64,
+    horizon_radius: f64,
 }
 
-impl Mirror {
-    /// A ring whose elevation is zero at `horizon` and grows outwards at one
-    /// horizon pixel per radius pixel (square pixels at the horizon: one radian
-    /// per `horizon` pixels), the usual shape of a mirror looking down on
-    /// itself. Where the mirror's elevations are known, use
-    /// [`Mirror::with_elevations`].
-    pub fn with_horizon(center: (f64, f64), radii: (f64, f64), horizon: f64) -> Result<Self> {
-        if !(horizon.is_finite() && horizon > 0.0) {
-            return Err(PanoramaError::BadInput(format!(
-                "the horizon radius must be positive, got {horizon}"
-            )));
-        }
-        let el = |r: f64| ((r - horizon) / horizon).to_degrees();
-        Self::with_elevations(center, radii, el(radii.0), el(radii.1))
-    }
-
-    /// A ring with the given elevations (degrees) at its inner and outer radii.
-    pub fn with_elevations(
-        center: (f64, f64),
-        radii: (f64, f64),
-        inner_elevation_deg: f64,
-        outer_elevation_deg: f64,
-    ) -> Result<Self> {
-        let m = Self {
-            center_x: center.0,
-            center_y: center.1,
-            inner_radius: radii.0,
-            outer_radius: radii.1,
-            inner_elevation_deg,
-            outer_elevation_deg,
-        };
-        // Checked against an image the ring fits; the image size is checked
-        // again when there is one.
-        m.geometry(
-            (2.0 * (m.center_x.abs() + m.outer_radius.abs()) + 2.0).min(1e9) as u32,
-            (2.0 * (m.center_y.abs() + m.outer_radius.abs()) + 2.0).min(1e9) as u32,
-        )?;
-        Ok(m)
-    }
-
-    /// The core's geometry of a `width` x `height` mirror image.
-    pub fn geometry(&self, width: u32, height: u32) -> Result<ImageGeometry> {
-        let g = ImageGeometry::Mirror {
-            width,
-            height,
-            center_x: self.center_x,
-            center_y: self.center_y,
-            inner_radius: self.inner_radius,
-            outer_radius: self.outer_radius,
-            inner_elevation_deg: self.inner_elevation_deg,
-            outer_elevation_deg: self.outer_elevation_deg,
-        };
-        g.validate()?;
-        Ok(g)
-    }
-
-    /// The radius of zero elevation (may lie outside the ring).
-    pub fn horizon_radius(&self) -> f64 {
-        let f = -self.inner_elevation_deg / (self.outer_elevation_deg - self.inner_elevation_deg);
-        self.inner_radius + f * (self.outer_radius - self.inner_radius)
-    }
+fn ring_of(img: &Gray, geometry: &ImageGeometry) -> Result<Ring> {
+    let ImageGeometry::Mirror {
+        inner_radius,
+        outer_radius,
+        inner_elevation_deg,
+        outer_elevation_deg,
+        ..
+    } = *geometry
+    else {
+        return Err(PanoramaError::NotMirror(match geometry {
+            ImageGeometry::Cylindrical { .. } => "cylindrical",
+            _ => "equirectangular",
+        }));
+    };
+    geometry.validate()?;
+    geometry.check_image_size(img.width(), img.height())?;
+    Ok(Ring {
+        inner_radius,
+        outer_radius,
+        inner_elevation_deg,
+        outer_elevation_deg,
+        horizon_radius: geometry.horizon_radius().unwrap_or(outer_radius),
+    })
 }
 
 /// Unwraps the ring of a mirror image into a strip: columns clockwise from
@@ -100,9 +54,9 @@ impl Mirror {
 /// `2 pi r` columns at the horizon radius r (the outer radius if the horizon
 /// is outside the ring), one row per radius pixel, rows uniform in elevation
 /// from the highest (top) to the lowest.
-pub fn unwrap(img: &Gray, mirror: &Mirror) -> Result<(Gray, ImageGeometry)> {
-    let raw = mirror.geometry(img.width(), img.height())?;
-    let r = mirror.horizon_radius();
+pub fn unwrap(img: &Gray, raw: &ImageGeometry) -> Result<(Gray, ImageGeometry)> {
+    let mirror = ring_of(img, raw)?;
+    let r = mirror.horizon_radius;
     let r = if r > mirror.inner_radius && r < mirror.outer_radius {
         r
     } else {
@@ -140,10 +94,14 @@ pub fn unwrap(img: &Gray, mirror: &Mirror) -> Result<(Gray, ImageGeometry)> {
 
 /// The features of a raw mirror image, each reduced to its bearing through the
 /// mirror model directly (no unwrapping, so no resampling artefacts).
-pub fn mirror_features(img: &Gray, mirror: &Mirror, extractor: &Extractor) -> Result<Vec<Feature>> {
-    let geometry = mirror.geometry(img.width(), img.height())?;
+pub fn mirror_features(
+    img: &Gray,
+    geometry: &ImageGeometry,
+    extractor: &Extractor,
+) -> Result<Vec<Feature>> {
+    ring_of(img, geometry)?;
     let g = GrayImage::from_raw(img.width(), img.height(), img.pixels())?;
-    Ok(extractor.features(&g, &geometry)?)
+    Ok(extractor.features(&g, geometry)?)
 }
 
 #[cfg(test)]
@@ -151,17 +109,19 @@ mod tests {
     use super::*;
 
     #[test]
-    fn horizon_model_and_bad_rings() {
-        let m = Mirror::with_horizon((100.0, 100.0), (20.0, 90.0), 60.0).unwrap();
-        assert!((m.horizon_radius() - 60.0).abs() < 1e-9);
-        assert!((m.outer_elevation_deg - (30.0f64 / 60.0).to_degrees()).abs() < 1e-9);
-        assert!(Mirror::with_horizon((100.0, 100.0), (90.0, 20.0), 60.0).is_err());
-        assert!(Mirror::with_horizon((100.0, 100.0), (20.0, 90.0), -1.0).is_err());
+    fn only_a_mirror_geometry_of_the_image_unwraps() {
+        let m = ImageGeometry::mirror_with_horizon((201, 201), (100.0, 100.0), (20.0, 90.0), 60.0)
+            .unwrap();
         let img = Gray::filled(150, 150, 7).unwrap();
         assert!(
-            unwrap(&img, &m).is_err(),
-            "the ring does not fit a 150 px image"
+            matches!(unwrap(&img, &m), Err(PanoramaError::Geometry(_))),
+            "the geometry is for a 201 px image"
         );
+        let strip = ImageGeometry::cylindrical(150, 150, 1.0);
+        assert!(matches!(
+            unwrap(&img, &strip),
+            Err(PanoramaError::NotMirror("cylindrical"))
+        ));
     }
 
     #[test]
@@ -174,7 +134,8 @@ mod tests {
             }
         }
         let img = Gray::new(201, 201, px).unwrap();
-        let m = Mirror::with_horizon((100.0, 100.0), (20.0, 90.0), 60.0).unwrap();
+        let m = ImageGeometry::mirror_with_horizon((201, 201), (100.0, 100.0), (20.0, 90.0), 60.0)
+            .unwrap();
         let (strip, geo) = unwrap(&img, &m).unwrap();
         // The centroid of the bright pixels.
         let (mut sx, mut sy, mut n) = (0.0, 0.0, 0.0);

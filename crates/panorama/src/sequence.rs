@@ -8,9 +8,9 @@ use cataglyph_core::dataset::{DatasetInfo, ImageSource};
 use cataglyph_core::geometry::ImageGeometry;
 use serde::Serialize;
 
-use crate::cylinder::Pinhole;
 use crate::register::Translation;
 use crate::{Gray, Result};
+use cataglyph_core::Pinhole;
 
 /// One registered pair of images.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
@@ -129,7 +129,7 @@ impl Panorama {
         for y in 0..h {
             px.extend((0..len).map(|i| src[y * w + (start + i) % w]));
         }
-        Gray::new(len as u32, h as u32, px)
+        Ok(Gray::new(len as u32, h as u32, px)?)
     }
 
     /// The `dataset.json` form of `design.md` (geometry and source), with the
@@ -140,7 +140,7 @@ impl Panorama {
             source: Some(ImageSource::Other(format!(
                 "stitched from {} images, focal {} px{}",
                 self.registration.pans.len(),
-                self.registration.camera.focal,
+                self.registration.camera.fx,
                 if self.registration.closed {
                     ", loop closed"
                 } else {

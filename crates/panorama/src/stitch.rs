@@ -15,7 +15,9 @@ use rayon::prelude::*;
 
 use crate::blend::{compose, Blend};
 use crate::correlate::{correlation_translation, CorrelationOptions};
-use crate::cylinder::{check_size, warp, Pinhole, Warped};
+use cataglyph_core::Pinhole;
+
+use crate::cylinder::{check_size, warp, Warped};
 use crate::register::{feature_translation, keypoints, FeatureOptions, Keypoints, Translation};
 use crate::{Gray, PanoramaError, Result};
 
@@ -56,23 +58,20 @@ impl Default for StitchOptions {
 /// given) one per image and finite.
 fn check_input(images: &[Gray], cam: &Pinhole, pans: Option<&[f64]>) -> Result<()> {
     if images.is_empty() {
-        return Err(PanoramaError::BadInput("no images to stitch".into()));
+        return Err(PanoramaError::NoImages);
     }
     for img in images {
         check_size(img, cam)?;
     }
     if let Some(p) = pans {
         if p.len() != images.len() {
-            return Err(PanoramaError::BadInput(format!(
-                "{} pan angles for {} images",
-                p.len(),
-                images.len()
-            )));
+            return Err(PanoramaError::PanCount {
+                pans: p.len(),
+                images: images.len(),
+            });
         }
         if p.iter().any(|v| !v.is_finite()) {
-            return Err(PanoramaError::BadInput(
-                "a pan angle is not a number".into(),
-            ));
+            return Err(PanoramaError::PanNotANumber);
         }
     }
     Ok(())
@@ -89,7 +88,7 @@ pub fn register_sequence(
     opts: &StitchOptions,
 ) -> Result<Registration> {
     check_input(images, cam, pans)?;
-    let width = (TAU * cam.focal).round().max(1.0) as u32;
+    let width = (TAU * cam.fx).round().max(1.0) as u32;
     let scale = f64::from(width) / TAU;
     let warped: Vec<Warped> = images
         .par_iter()
@@ -211,7 +210,8 @@ pub fn register_sequence(
 }
 
 /// Stitches images taken in order by a camera turning about its centre with
-/// focal length `cam.focal`: registration, loop closure, blending, crop.
+/// square pixels of focal length `cam.fx`: registration, loop closure,
+/// blending, crop.
 pub fn stitch(
     images: &[Gray],
     cam: &Pinhole,
@@ -234,7 +234,7 @@ mod tests {
         let o = StitchOptions::default();
         assert!(matches!(
             stitch(&[], &cam, None, &o),
-            Err(PanoramaError::BadInput(_))
+            Err(PanoramaError::NoImages)
         ));
         let e = stitch(&[a.clone(), b], &cam, None, &o).unwrap_err();
         assert!(e.to_string().contains("differ in size"), "{e}");

@@ -9,7 +9,7 @@ use cataglyph_panorama::correlate::{
     correlation_translation, overlap_correlation, CorrelationOptions,
 };
 use cataglyph_panorama::cylinder::warp;
-use cataglyph_panorama::{stitch, Gray, Pinhole, StitchOptions};
+use cataglyph_panorama::{stitch, Gray, GrayFiles, Pinhole, StitchOptions};
 use common::*;
 
 /// (folder, files, downscale, focal in pixels after the downscale, whether

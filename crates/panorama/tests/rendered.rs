@@ -9,9 +9,9 @@ use cataglyph_core::geometry::{Columns, ImageGeometry};
 use cataglyph_core::{Feature, Pose2};
 use cataglyph_features::{DetectorKind, Extractor, GrayImage};
 use cataglyph_panorama::features::sweep_features;
-use cataglyph_panorama::mirror::{mirror_features, unwrap, Mirror};
+use cataglyph_panorama::mirror::{mirror_features, unwrap};
 use cataglyph_panorama::{stitch, Gray, Pinhole, StitchOptions};
-use cataglyph_render::{presets, Intrinsics, Scene, Supersample, TextureSearch};
+use cataglyph_render::{presets, Scene, Supersample, TextureSearch};
 use common::*;
 
 fn scene(name: &str) -> Scene {
@@ -88,7 +88,7 @@ fn rendered_features(sc: &Scene, pose: &Pose2, focal: f64, rows: u32) -> Vec<Fea
         .unwrap()
 }
 
-fn render_views(sc: &Scene, pose: &Pose2, k: &Intrinsics, pans_deg: &[f64]) -> Vec<Gray> {
+fn render_views(sc: &Scene, pose: &Pose2, k: &Pinhole, pans_deg: &[f64]) -> Vec<Gray> {
     pans_deg
         .iter()
         .map(|p| {
@@ -104,7 +104,7 @@ fn render_views(sc: &Scene, pose: &Pose2, k: &Intrinsics, pans_deg: &[f64]) -> V
 fn stitched_features_agree_with_the_rendered_panorama() {
     let sc = scene("robot-lab");
     let pose = Pose2::new(7.5, 4.0, 0.0);
-    let k = Intrinsics::from_hfov(640, 480, 60f64.to_radians());
+    let k = Pinhole::from_hfov(640, 480, 60f64.to_radians());
     let truth = pans_deg(0.0, 20.0, 18);
     let views = render_views(&sc, &pose, &k, &truth);
     let cam = Pinhole::with_principal_point(640, 480, k.fx, k.cx, k.cy).unwrap();
@@ -157,7 +157,7 @@ fn stitched_features_agree_with_the_rendered_panorama() {
 fn partial_sweep_features_keep_their_bearings() {
     let sc = scene("robot-lab");
     let pose = Pose2::new(7.5, 4.0, 0.0);
-    let k = Intrinsics::from_hfov(480, 360, 40f64.to_radians());
+    let k = Pinhole::from_hfov(480, 360, 40f64.to_radians());
     let truth = pans_deg(-140.0, 15.0, 19);
     let views = render_views(&sc, &pose, &k, &truth);
     let cam = Pinhole::with_principal_point(480, 360, k.fx, k.cx, k.cy).unwrap();
@@ -188,15 +188,12 @@ fn mirror_image_unwraps_onto_the_rendered_strip() {
     let sc = scene("vardy-lab");
     let pose = Pose2::new(2.7, 3.6, 0.0);
     let size = 400u32;
-    let c = (f64::from(size) - 1.0) / 2.0;
-    let (r_in, r_out) = (0.08 * f64::from(size), 0.48 * f64::from(size));
-    let mirror = Mirror::with_elevations((c, c), (r_in, r_out), -45.0, 30.0).unwrap();
-    let raw_geo = mirror.geometry(size, size).unwrap();
+    let raw_geo = ImageGeometry::vardy_mirror(size);
     let raw = gray(
         sc.render_panorama(&pose, 1.0, &raw_geo, Supersample::DEFAULT)
             .unwrap(),
     );
-    let (strip, geo) = unwrap(&raw, &mirror).unwrap();
+    let (strip, geo) = unwrap(&raw, &raw_geo).unwrap();
     save(&strip, "rendered", "vardy-mirror-unwrapped");
     let direct = gray(
         sc.render_panorama(&pose, 1.0, &geo, Supersample::DEFAULT)
@@ -224,7 +221,7 @@ fn mirror_image_unwraps_onto_the_rendered_strip() {
     // renderer's strip has one within 1 degree of similar size (by chance that
     // happens to a few percent of them at this density).
     let ex = Extractor::new(DetectorKind::Mser);
-    let ours = mirror_features(&raw, &mirror, &ex).unwrap();
+    let ours = mirror_features(&raw, &raw_geo, &ex).unwrap();
     let g = GrayImage::from_raw(direct.width(), direct.height(), direct.pixels()).unwrap();
     let theirs = ex.features(&g, &geo).unwrap();
     let dist = |a: &Feature, b: &Feature| {

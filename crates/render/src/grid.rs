@@ -107,10 +107,10 @@ pub fn render_grid(
     let places = spec.places();
     for &(ix, iy, pose) in &places {
         let eye = nalgebra::Vector3::new(pose.x, pose.y, spec.camera_height);
-        scene.check_eye(&eye).map_err(|m| GridError::Render {
+        scene.check_eye(&eye).map_err(|e| GridError::Render {
             ix,
             iy,
-            source: RenderError::Pose(m),
+            source: RenderError::Pose(e),
         })?;
     }
     let write_err = |path: &Path, e: &dyn std::fmt::Display| GridError::Write {

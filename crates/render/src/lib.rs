@@ -20,25 +20,54 @@ pub use scene::{Scene, TextureSearch};
 pub use texture::Texture;
 pub use world::{World, WorldError};
 
+use cataglyph_core::camera::CameraError;
 use cataglyph_core::geometry::{Columns, GeometryError, ImageGeometry};
-use cataglyph_core::{Bearing, Pose2};
+use cataglyph_core::{Bearing, Pinhole, Pose2};
 use image::GrayImage;
 use nalgebra::Vector3;
 use rayon::prelude::*;
-use serde::{Deserialize, Serialize};
 
 /// Why an image could not be rendered.
 #[derive(Debug, thiserror::Error)]
 pub enum RenderError {
     /// The camera is not inside the room's free space.
     #[error("camera pose: {0}")]
-    Pose(String),
+    Pose(#[from] PoseError),
     /// The image geometry is not valid.
     #[error(transparent)]
     Geometry(#[from] GeometryError),
-    /// A setting is out of range.
-    #[error("{0}")]
-    Settings(String),
+    /// The pinhole camera is not one.
+    #[error("invalid pinhole camera: {0}")]
+    Camera(#[from] CameraError),
+    /// Supersampling outside 1 to 8 rays per pixel along each axis.
+    #[error("supersampling must be 1 to 8, got {0}")]
+    Supersample(u32),
+}
+
+/// Where a camera cannot be.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum PoseError {
+    /// A coordinate, the heading or the height is not a number.
+    #[error("not a number")]
+    NotANumber,
+    /// Outside the room's box.
+    #[error("({:.3}, {:.3}, {:.3}) is outside the {} x {} x {} m room of '{room}'", eye[0], eye[1], eye[2], size[0], size[1], size[2])]
+    OutsideRoom {
+        /// The camera's centre, metres.
+        eye: [f64; 3],
+        /// The room's name.
+        room: String,
+        /// The room's width, length and height, metres.
+        size: [f64; 3],
+    },
+    /// Inside one of the room's boxes.
+    #[error("({:.3}, {:.3}, {:.3}) is inside box '{name}'", eye[0], eye[1], eye[2])]
+    InsideBox {
+        /// The camera's centre, metres.
+        eye: [f64; 3],
+        /// The box's name.
+        name: String,
+    },
 }
 
 /// Writes a grey image as PNG with fast compression (rendered grids are large;
@@ -48,65 +77,6 @@ pub fn save_png(img: &GrayImage, path: &std::path::Path) -> image::ImageResult<(
     let file = std::io::BufWriter::new(std::fs::File::create(path)?);
     let encoder = PngEncoder::new_with_quality(file, CompressionType::Fast, FilterType::Adaptive);
     img.write_with_encoder(encoder)
-}
-
-/// Pinhole intrinsics: focal lengths and principal point in pixels, image size.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-pub struct Intrinsics {
-    /// Focal length along x, pixels.
-    pub fx: f64,
-    /// Focal length along y, pixels.
-    pub fy: f64,
-    /// Principal point, x.
-    pub cx: f64,
-    /// Principal point, y.
-    pub cy: f64,
-    /// Image width, pixels.
-    pub width: u32,
-    /// Image height, pixels.
-    pub height: u32,
-}
-
-impl Intrinsics {
-    /// Square pixels, principal point at the centre, horizontal field `hfov` radians.
-    pub fn from_hfov(width: u32, height: u32, hfov: f64) -> Self {
-        let f = f64::from(width) / 2.0 / (hfov / 2.0).tan();
-        Self {
-            fx: f,
-            fy: f,
-            cx: (f64::from(width) - 1.0) / 2.0,
-            cy: (f64::from(height) - 1.0) / 2.0,
-            width,
-            height,
-        }
-    }
-
-    /// The 3 x 3 camera matrix, row-major.
-    pub fn matrix(&self) -> [[f64; 3]; 3] {
-        [
-            [self.fx, 0.0, self.cx],
-            [0.0, self.fy, self.cy],
-            [0.0, 0.0, 1.0],
-        ]
-    }
-
-    fn validate(&self) -> Result<(), RenderError> {
-        let ok = self.width > 0
-            && self.height > 0
-            && self.fx.is_finite()
-            && self.fy.is_finite()
-            && self.fx > 0.0
-            && self.fy > 0.0
-            && self.cx.is_finite()
-            && self.cy.is_finite();
-        if ok {
-            Ok(())
-        } else {
-            Err(RenderError::Settings(format!(
-                "invalid intrinsics {self:?}"
-            )))
-        }
-    }
 }
 
 /// Rays per pixel along each axis (`n` gives n x n rays).
@@ -122,9 +92,7 @@ impl Supersample {
         if (1..=8).contains(&n) {
             Ok(Self(n))
         } else {
-            Err(RenderError::Settings(format!(
-                "supersampling must be 1 to 8, got {n}"
-            )))
+            Err(RenderError::Supersample(n))
         }
     }
 }
@@ -216,7 +184,7 @@ impl Scene {
         camera_height: f64,
         pan: f64,
         tilt: f64,
-        k: &Intrinsics,
+        k: &Pinhole,
         ss: Supersample,
     ) -> Result<GrayImage, RenderError> {
         k.validate()?;
@@ -241,9 +209,9 @@ impl Scene {
             .iter()
             .all(|v| v.is_finite())
         {
-            return Err(RenderError::Pose("not a number".into()));
+            return Err(PoseError::NotANumber.into());
         }
-        self.check_eye(&eye).map_err(RenderError::Pose)?;
+        self.check_eye(&eye)?;
         Ok(eye)
     }
 

@@ -11,6 +11,7 @@ use rand_chacha::ChaCha8Rng;
 
 use super::texture::Texture;
 use super::world::{Block, Surface, World, WorldError};
+use super::PoseError;
 
 /// Where textures are looked for, in order: folders, then (where enabled) the
 /// photographs bundled with the crate.
@@ -386,19 +387,20 @@ impl Scene {
 
     /// Whether a camera at `p` is inside the room and outside every box; the
     /// error says where it is instead.
-    pub fn check_eye(&self, p: &Vector3<f64>) -> Result<(), String> {
+    pub fn check_eye(&self, p: &Vector3<f64>) -> Result<(), PoseError> {
         let [w, l, h] = self.size;
         if !(p.x > 0.0 && p.x < w && p.y > 0.0 && p.y < l && p.z > 0.0 && p.z < h) {
-            return Err(format!(
-                "({:.3}, {:.3}, {:.3}) is outside the {w} x {l} x {h} m room of '{}'",
-                p.x, p.y, p.z, self.name
-            ));
+            return Err(PoseError::OutsideRoom {
+                eye: [p.x, p.y, p.z],
+                room: self.name.clone(),
+                size: self.size,
+            });
         }
         if let Some(b) = self.boxes.iter().find(|b| b.contains(p)) {
-            return Err(format!(
-                "({:.3}, {:.3}, {:.3}) is inside box '{}'",
-                p.x, p.y, p.z, b.name
-            ));
+            return Err(PoseError::InsideBox {
+                eye: [p.x, p.y, p.z],
+                name: b.name.clone(),
+            });
         }
         Ok(())
     }

@@ -1,8 +1,8 @@
 //! The renderer's geometry, checked against the camera models it claims.
 use cataglyph_core::geometry::ImageGeometry;
-use cataglyph_core::{Bearing, Pose2};
+use cataglyph_core::{Bearing, Pinhole, Pose2};
 use cataglyph_render::world::{Block, Surface};
-use cataglyph_render::{presets, Intrinsics, Scene, Supersample, TextureSearch, World};
+use cataglyph_render::{presets, Scene, Supersample, TextureSearch, World};
 use image::GrayImage;
 use nalgebra::Vector3;
 
@@ -198,7 +198,7 @@ fn pinhole_view_agrees_with_the_panorama() {
     let pano = scene
         .render_panorama(&pose, 1.0, &g, Supersample::new(3).unwrap())
         .unwrap();
-    let k = Intrinsics::from_hfov(320, 240, 60f64.to_radians());
+    let k = Pinhole::from_hfov(320, 240, 60f64.to_radians());
     for (pan_deg, tilt_deg) in [(0.0, 0.0), (75.0, 10.0), (-140.0, -15.0)] {
         let (pan, tilt): (f64, f64) = (f64::to_radians(pan_deg), f64::to_radians(tilt_deg));
         let view = scene

@@ -16,7 +16,7 @@ use opencv::{imgproc, videoio};
 use tokio::sync::oneshot;
 
 use crate::error::{Result, RobotError};
-use crate::traits::{BoxFuture, Camera, Frame};
+use cataglyph_robot_api::{BoxFuture, Camera, DeviceResult, Frame};
 
 /// Where frames come from.
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -242,8 +242,8 @@ impl OpenCvCamera {
 }
 
 impl Camera for OpenCvCamera {
-    fn capture(&mut self) -> BoxFuture<'_, Result<Frame>> {
-        Box::pin(self.frame())
+    fn capture(&mut self) -> BoxFuture<'_, DeviceResult<Frame>> {
+        Box::pin(async move { Ok(self.frame().await?) })
     }
 }
 

@@ -13,14 +13,16 @@ use tokio::sync::{broadcast, mpsc, oneshot};
 use tokio::task::JoinHandle;
 use tokio::time::{Instant, MissedTickBehavior};
 
-use crate::codec::{Packet, StreamDecoder};
+use crate::codec::{DecoderStats, Packet, StreamDecoder};
 use crate::commands::Command;
 use crate::error::{Result, RobotError};
 use crate::handshake::{connect, write_command, Connected, P2osConfig};
 use crate::identity::{RobotConfig, RobotIdentity, CONFIG_ID};
 use crate::sip::{Odometry, RobotParams, Sip, FLAG_ESTOP, FLAG_MOTORS};
-use crate::traits::{BaseState, BoxFuture, Compass, LinkState, MobileBase};
 use crate::transport::{Endpoint, Link};
+use cataglyph_robot_api::{
+    BaseState, BoxFuture, Compass, DeviceError, DeviceResult, LinkState, MobileBase,
+};
 
 /// Margins of the check that refuses SIPs a robot cannot have sent: speeds
 /// beyond 1.5 times the top speeds, plus slack for bunched arrivals.
@@ -57,6 +59,8 @@ struct Tracked {
     odometry: Odometry,
     last_accepted: Option<Instant>,
     refused_in_a_row: u32,
+    /// What the stream decoder kept and dropped, as of the last SIP.
+    decoder: DecoderStats,
 }
 
 impl Shared {
@@ -84,7 +88,7 @@ impl Shared {
             if (moved > max_move || turned > max_turn) && t.refused_in_a_row < REANCHOR_AFTER {
                 t.refused_in_a_row += 1;
                 t.state.implausible += 1;
-                t.state.link_stats = dec.stats();
+                t.decoder = dec.stats();
                 return;
             }
             if t.refused_in_a_row >= REANCHOR_AFTER {
@@ -124,8 +128,8 @@ impl Shared {
                 None => s.sonar.push((*n, m)),
             }
         }
-        s.sips += 1;
-        s.link_stats = dec.stats();
+        s.updates += 1;
+        t.decoder = dec.stats();
         let _ = self.updates.send(t.state.clone());
     }
 }
@@ -169,6 +173,7 @@ impl P2osRobot {
                 odometry: Odometry::new(c.params),
                 last_accepted: None,
                 refused_in_a_row: 0,
+                decoder: DecoderStats::default(),
             }),
             updates,
         });
@@ -227,6 +232,11 @@ impl P2osRobot {
     /// The serial rate found by the handshake (`None` over TCP).
     pub fn baud(&self) -> Option<u32> {
         self.baud
+    }
+
+    /// What the stream decoder has kept and dropped on this link so far.
+    pub fn decoder_stats(&self) -> DecoderStats {
+        self.shared.inner.lock().unwrap().decoder
     }
 
     fn request(&self, r: Request) -> Result<()> {
@@ -415,29 +425,29 @@ impl Drop for P2osRobot {
 }
 
 impl MobileBase for P2osRobot {
-    fn set_velocity(&self, v: f64, w: f64) -> BoxFuture<'_, Result<()>> {
+    fn set_velocity(&self, v: f64, w: f64) -> BoxFuture<'_, DeviceResult<()>> {
         Box::pin(async move {
             let p = self.shared.params;
             let mm = (v * 1000.0).round();
             let deg = w.to_degrees().round();
             if !mm.is_finite() || mm.abs() > p.top_vel_mm_s {
-                return Err(RobotError::OutOfRange(format!("speed {v} m/s")));
+                return Err(DeviceError::OutOfRange(format!("speed {v} m/s")));
             }
             if !deg.is_finite() || deg.abs() > p.top_rot_vel_deg_s {
-                return Err(RobotError::OutOfRange(format!("turn rate {w} rad/s")));
+                return Err(DeviceError::OutOfRange(format!("turn rate {w} rad/s")));
             }
             let cmds = vec![Command::Vel(mm as i32), Command::RVel(deg as i32)];
-            self.request(Request::Motion {
+            Ok(self.request(Request::Motion {
                 send: cmds.clone(),
                 keep: cmds,
-            })
+            })?)
         })
     }
 
-    fn turn_by(&self, delta: f64) -> BoxFuture<'_, Result<()>> {
+    fn turn_by(&self, delta: f64) -> BoxFuture<'_, DeviceResult<()>> {
         Box::pin(async move {
             if !delta.is_finite() {
-                return Err(RobotError::OutOfRange(format!("turn of {delta} rad")));
+                return Err(DeviceError::OutOfRange(format!("turn of {delta} rad")));
             }
             // HEAD turns the short way: steps of at most 120 degrees keep the direction.
             let steps = (delta.abs() / (2.0 * PI / 3.0)).ceil().max(1.0);
@@ -454,18 +464,18 @@ impl MobileBase for P2osRobot {
         })
     }
 
-    fn stop(&self) -> BoxFuture<'_, Result<()>> {
-        Box::pin(async move { self.send(Command::Stop) })
+    fn stop(&self) -> BoxFuture<'_, DeviceResult<()>> {
+        Box::pin(async move { Ok(self.send(Command::Stop)?) })
     }
 
     fn state(&self) -> BaseState {
         self.shared.inner.lock().unwrap().state.clone()
     }
 
-    fn next_state(&self) -> BoxFuture<'_, Result<BaseState>> {
+    fn next_state(&self) -> BoxFuture<'_, DeviceResult<BaseState>> {
         Box::pin(async move {
             let mut rx = self.subscribe();
-            recv_state(&mut rx, Instant::now() + self.config.link_timeout * 2).await
+            Ok(recv_state(&mut rx, Instant::now() + self.config.link_timeout * 2).await?)
         })
     }
 }

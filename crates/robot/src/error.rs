@@ -1,5 +1,6 @@
 //! The errors of the robot crate.
 
+use cataglyph_robot_api::DeviceError;
 use thiserror::Error;
 
 use crate::codec::CodecError;
@@ -95,3 +96,66 @@ pub enum RobotError {
 
 /// The crate's result type.
 pub type Result<T, E = RobotError> = std::result::Result<T, E>;
+
+/// What a driver's error is to the navigation loop: the cases it tells apart
+/// keep their kind, and an error of the connection (which a connected driver
+/// cannot meet) reads as a lost link, with its message.
+impl From<RobotError> for DeviceError {
+    fn from(e: RobotError) -> Self {
+        match e {
+            RobotError::LinkLost(m) => DeviceError::LinkLost(m),
+            RobotError::Closed(m) => DeviceError::Closed(m),
+            RobotError::OutOfRange(m) => DeviceError::OutOfRange(m),
+            RobotError::Timeout(m) => DeviceError::Timeout(m),
+            RobotError::Ptu(m) => DeviceError::PanTilt(m),
+            RobotError::PtuLimit(axis) => {
+                DeviceError::PanTilt(format!("the {axis} axis hit its limit"))
+            }
+            RobotError::Camera(m) => DeviceError::Camera(m),
+            RobotError::Codec(c) => DeviceError::Protocol(c.to_string()),
+            RobotError::Io(e) => DeviceError::Io(e),
+            e @ (RobotError::BadAddress(_)
+            | RobotError::NoDevice { .. }
+            | RobotError::Busy { .. }
+            | RobotError::Open { .. }
+            | RobotError::NoAnswer { .. }
+            | RobotError::NotPioneer { .. }
+            | RobotError::Handshake { .. }
+            | RobotError::UnknownRobot { .. }) => DeviceError::LinkLost(e.to_string()),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn device_errors_read_as_the_driver_errors_did() {
+        let cases = [
+            RobotError::LinkLost("no SIP for 2 s".into()),
+            RobotError::Closed("Ctrl-C".into()),
+            RobotError::OutOfRange("speed 9 m/s".into()),
+            RobotError::Timeout("turn".into()),
+            RobotError::Ptu("! Maximum allowable pan position exceeded".into()),
+            RobotError::PtuLimit("pan"),
+            RobotError::Camera("no frame".into()),
+        ];
+        for e in cases {
+            let before = e.to_string();
+            assert_eq!(DeviceError::from(e).to_string(), before);
+        }
+        let e = DeviceError::from(RobotError::PtuLimit("tilt"));
+        assert!(
+            matches!(&e, DeviceError::PanTilt(m) if m == "the tilt axis hit its limit"),
+            "{e}"
+        );
+        let e = DeviceError::from(RobotError::NoDevice {
+            port: "/dev/ttyS9".into(),
+        });
+        assert!(
+            matches!(&e, DeviceError::LinkLost(m) if m.contains("no such device")),
+            "{e}"
+        );
+    }
+}

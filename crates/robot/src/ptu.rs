@@ -8,8 +8,8 @@ use tokio::io::{AsyncReadExt, AsyncWriteExt};
 use tokio::time::{timeout_at, Instant};
 
 use crate::error::{Result, RobotError};
-use crate::traits::{BoxFuture, PanTilt, PanTiltLimits};
 use crate::transport::{Endpoint, Link};
+use cataglyph_robot_api::{BoxFuture, DeviceResult, PanTilt, PanTiltLimits};
 
 /// The unit's serial rate.
 pub const PTU_BAUD: u32 = 9600;
@@ -302,11 +302,11 @@ impl PanTilt for Ptu46 {
         }
     }
 
-    fn move_to(&mut self, pan: f64, tilt: f64) -> BoxFuture<'_, Result<()>> {
-        Box::pin(async move { self.goto_deg(pan.to_degrees(), tilt.to_degrees()).await })
+    fn move_to(&mut self, pan: f64, tilt: f64) -> BoxFuture<'_, DeviceResult<()>> {
+        Box::pin(async move { Ok(self.goto_deg(pan.to_degrees(), tilt.to_degrees()).await?) })
     }
 
-    fn position(&mut self) -> BoxFuture<'_, Result<(f64, f64)>> {
+    fn position(&mut self) -> BoxFuture<'_, DeviceResult<(f64, f64)>> {
         Box::pin(async move {
             let (p, t) = self.position_deg().await?;
             Ok((p.to_radians(), t.to_radians()))

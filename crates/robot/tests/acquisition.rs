@@ -6,11 +6,12 @@ mod common;
 use std::time::Duration;
 
 use cataglyph_core::angle::wrap_pi;
-use cataglyph_robot::acquisition::{sweep, SweepPlan};
 use cataglyph_robot::sim_link::{spawn_pty, SimHandle};
 use cataglyph_robot::sim_pioneer::{PioneerSim, PioneerSimConfig};
 use cataglyph_robot::sim_ptu::{PtuSim, PtuSimConfig};
-use cataglyph_robot::{BoxFuture, Camera, Frame, MobileBase, Ptu46, PtuConfig, Result};
+use cataglyph_robot::{BoxFuture, Camera, Frame, MobileBase, Ptu46, PtuConfig};
+use cataglyph_robot_api::acquisition::{sweep, SweepPlan};
+use cataglyph_robot_api::DeviceResult;
 use common::{connect, pioneer_on, Wire};
 
 /// Records, as its one pixel, nothing of interest; what matters is the true
@@ -23,7 +24,7 @@ struct TruthCamera<'a> {
 }
 
 impl Camera for TruthCamera<'_> {
-    fn capture(&mut self) -> BoxFuture<'_, Result<Frame>> {
+    fn capture(&mut self) -> BoxFuture<'_, DeviceResult<Frame>> {
         Box::pin(async move {
             let (pan, _) = self.ptu.with(|d| d.position());
             let heading = self.robot.with(|d| d.truth().heading);

@@ -6,7 +6,7 @@ use std::path::PathBuf;
 use std::time::{Duration, Instant};
 
 use cataglyph_robot::camera::{CameraConfig, CameraSource, OpenCvCamera};
-use cataglyph_robot::{Camera, RobotError};
+use cataglyph_robot::{Camera, DeviceError, RobotError};
 use opencv::core::{Mat, Scalar, Size, Vector, CV_8UC3};
 use opencv::prelude::*;
 use opencv::{imgcodecs, videoio};
@@ -52,7 +52,7 @@ async fn an_image_sequence_gives_its_frames_then_a_clear_end() {
         assert_eq!(f.data.len(), 64 * 48 * 3);
     }
     let e = cam.capture().await.err().unwrap();
-    assert!(matches!(e, RobotError::Camera(_)), "{e}");
+    assert!(matches!(e, DeviceError::Camera(_)), "{e}");
     let _ = std::fs::remove_dir_all(&dir);
 }
 

@@ -148,6 +148,6 @@ async fn a_robot_left_open_by_a_dead_client_is_closed_and_reopened() {
     tokio::time::sleep(Duration::from_millis(300)).await;
     let robot = connect(&sim).await;
     assert_eq!(sim.with(|d| d.connection()), Connection::Open);
-    assert!(robot.next_state().await.unwrap().sips > 0);
+    assert!(robot.next_state().await.unwrap().updates > 0);
     robot.shutdown().await.unwrap();
 }

@@ -12,7 +12,7 @@ use cataglyph_robot::commands::Command;
 use cataglyph_robot::faults::FaultConfig;
 use cataglyph_robot::sim_pioneer::{Connection, PioneerSimConfig};
 use cataglyph_robot::transport::{Endpoint, Link};
-use cataglyph_robot::RobotError;
+use cataglyph_robot::DeviceError;
 use cataglyph_robot::{LinkState, MobileBase, P2osConfig};
 use common::{connect, connect_with, pioneer_on, until, until_sim, Wire};
 use tokio::io::{AsyncReadExt, AsyncWriteExt};
@@ -261,10 +261,10 @@ async fn corrupted_line(wire: Wire) {
         s.pose
     );
     let f = sim.counters().faults;
-    let st = s.link_stats;
+    let st = robot.decoder_stats();
     eprintln!(
         "{wire:?}: {} bytes corrupted out, {} in; driver: {} SIPs, {} bad checksums, {} bad lengths, {} overruns, {} bytes dropped, {} implausible",
-        f.corrupted_tx, f.corrupted_rx, s.sips, st.bad_checksum, st.bad_length, st.overrun, st.dropped_bytes, s.implausible
+        f.corrupted_tx, f.corrupted_rx, s.updates, st.bad_checksum, st.bad_length, st.overrun, st.dropped_bytes, s.implausible
     );
     assert!(seen > 5 && f.corrupted_tx > 20 && f.corrupted_rx > 2);
     assert!(st.errors() > 0 && st.dropped_bytes > 0, "{st:?}");
@@ -304,7 +304,7 @@ async fn split_merged_junk_and_dropped_sips_are_survived() {
     robot.stop().await.unwrap();
     let f = sim.counters().faults;
     assert!(f.split_writes > 0 && f.merged_writes > 0 && f.junk_bytes > 0 && f.dropped_sips > 0);
-    assert!(robot.state().link_stats.dropped_bytes >= f.junk_bytes / 2);
+    assert!(robot.decoder_stats().dropped_bytes >= f.junk_bytes / 2);
     robot.shutdown().await.unwrap();
 }
 
@@ -340,7 +340,7 @@ async fn a_cut_link_is_reported_and_reconnection_finds_the_still_open_robot() {
     assert!(after < Duration::from_millis(1600), "{after:?}");
     assert!(matches!(
         robot.set_velocity(0.1, 0.0).await,
-        Err(RobotError::LinkLost(_))
+        Err(DeviceError::LinkLost(_))
     ));
     until_sim(&sim, Duration::from_secs(5), |d| d.rest_since().is_some()).await;
     assert_eq!(sim.with(|d| d.connection()), Connection::Open, "still open");

@@ -8,7 +8,7 @@ use std::time::Duration;
 
 use cataglyph_core::angle::wrap_pi;
 use cataglyph_core::Pose2;
-use cataglyph_robot::{BaseState, BoxFuture, Compass, LinkState, MobileBase, RobotError};
+use cataglyph_robot_api::{BaseState, BoxFuture, Compass, DeviceError, LinkState, MobileBase};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rand_distr::StandardNormal;
@@ -136,9 +136,9 @@ impl Sim {
         self.rng.sample(StandardNormal)
     }
 
-    fn check_link(&self) -> Result<(), RobotError> {
+    fn check_link(&self) -> Result<(), DeviceError> {
         if self.faults.link_lost {
-            Err(RobotError::LinkLost(LINK_LOST.into()))
+            Err(DeviceError::LinkLost(LINK_LOST.into()))
         } else {
             Ok(())
         }
@@ -156,20 +156,20 @@ impl Sim {
         };
     }
 
-    fn set_velocity(&mut self, v: f64, w: f64) -> Result<(), RobotError> {
+    fn set_velocity(&mut self, v: f64, w: f64) -> Result<(), DeviceError> {
         self.check_link()?;
         if !v.is_finite() {
-            return Err(RobotError::OutOfRange(format!("speed {v} m/s")));
+            return Err(DeviceError::OutOfRange(format!("speed {v} m/s")));
         }
         if !w.is_finite() {
-            return Err(RobotError::OutOfRange(format!("turn rate {w} rad/s")));
+            return Err(DeviceError::OutOfRange(format!("turn rate {w} rad/s")));
         }
         let (vm, wm) = (self.cfg.max_speed, self.cfg.max_turn_rate);
         self.command = (v.clamp(-vm, vm), w.clamp(-wm, wm));
         Ok(())
     }
 
-    fn stop(&mut self) -> Result<(), RobotError> {
+    fn stop(&mut self) -> Result<(), DeviceError> {
         self.check_link()?;
         self.command = (0.0, 0.0);
         self.stops += 1;
@@ -186,10 +186,10 @@ impl Sim {
         Ok(())
     }
 
-    fn turn_by(&mut self, delta: f64) -> Result<(), RobotError> {
+    fn turn_by(&mut self, delta: f64) -> Result<(), DeviceError> {
         self.check_link()?;
         if !delta.is_finite() {
-            return Err(RobotError::OutOfRange(format!("turn of {delta} rad")));
+            return Err(DeviceError::OutOfRange(format!("turn of {delta} rad")));
         }
         self.command = (0.0, 0.0);
         let mut left = delta;
@@ -203,7 +203,7 @@ impl Sim {
         if left.abs() <= TURN_DONE && self.v == 0.0 && self.w == 0.0 {
             return Ok(());
         }
-        Err(RobotError::Timeout(format!(
+        Err(DeviceError::Timeout(format!(
             "the turn of {:.1} degrees was {:.1} degrees short after {limit:.1} s",
             delta.to_degrees(),
             left.to_degrees()
@@ -352,7 +352,7 @@ impl Sim {
         s.stalled = (blocked, blocked);
         s.moving = self.v != 0.0 || self.w != 0.0;
         s.compass = compass;
-        s.sips = self.ticks;
+        s.updates = self.ticks;
     }
 }
 
@@ -463,15 +463,15 @@ impl SimRobot {
 }
 
 impl MobileBase for SimRobot {
-    fn set_velocity(&self, v: f64, w: f64) -> BoxFuture<'_, Result<(), RobotError>> {
+    fn set_velocity(&self, v: f64, w: f64) -> BoxFuture<'_, Result<(), DeviceError>> {
         Box::pin(async move { self.lock().set_velocity(v, w) })
     }
 
-    fn turn_by(&self, delta: f64) -> BoxFuture<'_, Result<(), RobotError>> {
+    fn turn_by(&self, delta: f64) -> BoxFuture<'_, Result<(), DeviceError>> {
         Box::pin(async move { self.lock().turn_by(delta) })
     }
 
-    fn stop(&self) -> BoxFuture<'_, Result<(), RobotError>> {
+    fn stop(&self) -> BoxFuture<'_, Result<(), DeviceError>> {
         Box::pin(async move { self.lock().stop() })
     }
 
@@ -479,7 +479,7 @@ impl MobileBase for SimRobot {
         self.lock().state.clone()
     }
 
-    fn next_state(&self) -> BoxFuture<'_, Result<BaseState, RobotError>> {
+    fn next_state(&self) -> BoxFuture<'_, Result<BaseState, DeviceError>> {
         Box::pin(async move {
             let mut s = self.lock();
             s.check_link()?;

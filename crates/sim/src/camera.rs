@@ -10,12 +10,12 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Mutex, MutexGuard};
 
 use cataglyph_core::geometry::ImageGeometry;
-use cataglyph_core::Pose2;
-use cataglyph_robot::{BoxFuture, Camera, Frame, PanTilt, PanTiltLimits, RobotError};
+use cataglyph_core::{Pinhole, Pose2};
+use cataglyph_robot_api::{BoxFuture, Camera, DeviceError, Frame, PanTilt, PanTiltLimits};
 use image::GrayImage;
 
 use super::{PoseSource, SimRobotError};
-use cataglyph_render::{Intrinsics, RenderError, Scene, Supersample};
+use cataglyph_render::{RenderError, Scene, Supersample};
 
 /// The limits of a PTU-46: pan +-159 degrees, tilt -47 to +31 degrees.
 pub const PTU46_LIMITS: PanTiltLimits = PanTiltLimits {
@@ -134,8 +134,8 @@ fn frame(image: Option<GrayImage>, width: u32, height: u32, sequence: u64) -> Fr
     }
 }
 
-fn camera_error(what: &str, pose: &Pose2, e: RenderError) -> RobotError {
-    RobotError::Camera(format!(
+fn camera_error(what: &str, pose: &Pose2, e: RenderError) -> DeviceError {
+    DeviceError::Camera(format!(
         "simulated {what} at ({:.3}, {:.3}, {:.1} degrees): {e}",
         pose.x,
         pose.y,
@@ -206,7 +206,7 @@ impl SimPanoramaCamera {
 }
 
 impl Camera for SimPanoramaCamera {
-    fn capture(&mut self) -> BoxFuture<'_, Result<Frame, RobotError>> {
+    fn capture(&mut self) -> BoxFuture<'_, Result<Frame, DeviceError>> {
         Box::pin(async move {
             let (w, h) = self.geometry.size();
             let image = if self.black.is_on() {
@@ -230,7 +230,7 @@ impl Camera for SimPanoramaCamera {
 #[derive(Debug, Clone, PartialEq)]
 pub struct PanTiltCameraConfig {
     /// The camera's intrinsics (640 x 480, 60 degrees across).
-    pub intrinsics: Intrinsics,
+    pub intrinsics: Pinhole,
     /// Height of the camera above the floor, metres (1.0).
     pub camera_height: f64,
     /// Rays per pixel (2 x 2).
@@ -244,7 +244,7 @@ pub struct PanTiltCameraConfig {
 impl Default for PanTiltCameraConfig {
     fn default() -> Self {
         Self {
-            intrinsics: Intrinsics::from_hfov(640, 480, 60f64.to_radians()),
+            intrinsics: Pinhole::from_hfov(640, 480, 60f64.to_radians()),
             camera_height: 1.0,
             supersample: Supersample::DEFAULT,
             limits: PTU46_LIMITS,
@@ -290,14 +290,8 @@ impl SimPanTilt {
             )));
         }
         let k = config.intrinsics;
-        let ok = k.width > 0
-            && k.height > 0
-            && [k.fx, k.fy].iter().all(|f| f.is_finite() && *f > 0.0)
-            && k.cx.is_finite()
-            && k.cy.is_finite();
-        if !ok {
-            return Err(SimRobotError::Config(format!("invalid intrinsics {k:?}")));
-        }
+        k.validate()
+            .map_err(|e| SimRobotError::Config(format!("invalid intrinsics: {e}")))?;
         check_height(&scene, config.camera_height)?;
         let head: Head = Arc::new(Mutex::new((
             0f64.clamp(l.pan_min, l.pan_max),
@@ -324,13 +318,13 @@ impl PanTilt for SimPanTilt {
         self.limits
     }
 
-    fn move_to(&mut self, pan: f64, tilt: f64) -> BoxFuture<'_, Result<(), RobotError>> {
+    fn move_to(&mut self, pan: f64, tilt: f64) -> BoxFuture<'_, Result<(), DeviceError>> {
         Box::pin(async move {
             let l = self.limits;
             let inside =
                 |v: f64, lo: f64, hi: f64| (lo - LIMIT_SLACK..=hi + LIMIT_SLACK).contains(&v);
             if !inside(pan, l.pan_min, l.pan_max) {
-                return Err(RobotError::OutOfRange(format!(
+                return Err(DeviceError::OutOfRange(format!(
                     "pan {:.2} degrees: the unit pans {:.1} to {:.1}",
                     pan.to_degrees(),
                     l.pan_min.to_degrees(),
@@ -338,7 +332,7 @@ impl PanTilt for SimPanTilt {
                 )));
             }
             if !inside(tilt, l.tilt_min, l.tilt_max) {
-                return Err(RobotError::OutOfRange(format!(
+                return Err(DeviceError::OutOfRange(format!(
                     "tilt {:.2} degrees: the unit tilts {:.1} to {:.1}",
                     tilt.to_degrees(),
                     l.tilt_min.to_degrees(),
@@ -353,7 +347,7 @@ impl PanTilt for SimPanTilt {
         })
     }
 
-    fn position(&mut self) -> BoxFuture<'_, Result<(f64, f64), RobotError>> {
+    fn position(&mut self) -> BoxFuture<'_, Result<(f64, f64), DeviceError>> {
         Box::pin(async move { Ok(*lock(&self.head)) })
     }
 }
@@ -363,7 +357,7 @@ impl PanTilt for SimPanTilt {
 pub struct SimPinholeCamera {
     scene: Arc<Scene>,
     pose: PoseSource,
-    intrinsics: Intrinsics,
+    intrinsics: Pinhole,
     camera_height: f64,
     supersample: Supersample,
     head: Head,
@@ -384,7 +378,7 @@ impl std::fmt::Debug for SimPinholeCamera {
 
 impl SimPinholeCamera {
     /// Its intrinsics.
-    pub fn intrinsics(&self) -> Intrinsics {
+    pub fn intrinsics(&self) -> Pinhole {
         self.intrinsics
     }
 
@@ -400,7 +394,7 @@ impl SimPinholeCamera {
 }
 
 impl Camera for SimPinholeCamera {
-    fn capture(&mut self) -> BoxFuture<'_, Result<Frame, RobotError>> {
+    fn capture(&mut self) -> BoxFuture<'_, Result<Frame, DeviceError>> {
         Box::pin(async move {
             let k = self.intrinsics;
             let image = if self.black.is_on() {
@@ -451,8 +445,8 @@ mod tests {
         let (mut ptu, _) =
             SimPanTilt::with_camera(grey_room(), at_centre(), PanTiltCameraConfig::default())
                 .unwrap();
-        let run = |f: BoxFuture<'_, Result<(), RobotError>>| {
-            cataglyph_robot::tokio::runtime::Builder::new_current_thread()
+        let run = |f: BoxFuture<'_, Result<(), DeviceError>>| {
+            tokio::runtime::Builder::new_current_thread()
                 .build()
                 .unwrap()
                 .block_on(f)

@@ -177,9 +177,9 @@ pub struct SimFaults {
     /// the air, say): no motion, no stall, odometry still.
     pub stuck: bool,
     /// The link is lost: states report
-    /// [`LinkState::Lost`](cataglyph_robot::LinkState::Lost), every command
+    /// [`LinkState::Lost`](cataglyph_robot_api::LinkState::Lost), every command
     /// and `next_state` fail with
-    /// [`RobotError::LinkLost`](cataglyph_robot::RobotError::LinkLost), and the simulated clock
+    /// [`DeviceError::LinkLost`](cataglyph_robot_api::DeviceError::LinkLost), and the simulated clock
     /// stands. Losing the link drops the velocity command, as the robot's
     /// watchdog would.
     pub link_lost: bool,

@@ -1,18 +1,18 @@
 //! The simulated robot: a Pioneer-like base and the cameras of the paper in a
 //! textured world, behind the same traits as the hardware
-//! ([`cataglyph_robot::MobileBase`], [`cataglyph_robot::Compass`],
-//! [`cataglyph_robot::PanTilt`], [`cataglyph_robot::Camera`]), so that the
+//! ([`cataglyph_robot_api::MobileBase`], [`cataglyph_robot_api::Compass`],
+//! [`cataglyph_robot_api::PanTilt`], [`cataglyph_robot_api::Camera`]), so that the
 //! navigation loop drives it exactly as it drives the real robot.
 //!
 //! - [`SimRobot`]: unicycle kinematics with acceleration limits on a simulated
-//!   clock (every [`next_state`](cataglyph_robot::MobileBase::next_state) is one
+//!   clock (every [`next_state`](cataglyph_robot_api::MobileBase::next_state) is one
 //!   tick, nothing sleeps), odometry with seeded errors beside the true pose,
 //!   a noisy compass, collisions with the world's walls and boxes, and faults
 //!   (a stuck base, a lost link).
 //! - [`SimPanoramaCamera`]: the cylindrical panorama at the robot's true pose,
 //!   as `cataglyph render grid` makes them.
 //! - [`SimPanTilt`] and [`SimPinholeCamera`]: a PTU-46 carrying a pinhole
-//!   camera, for [`cataglyph_robot::acquisition::sweep`].
+//!   camera, for [`cataglyph_robot_api::acquisition::sweep`].
 //!
 //! Frames and headings: the world frame of [`cataglyph_render::World`] (x along
 //! the room's width, y along its length, z up). Headings are radians counter-

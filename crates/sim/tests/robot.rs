@@ -8,19 +8,19 @@ use std::time::Duration;
 
 use cataglyph_core::angle::wrap_pi;
 use cataglyph_core::geometry::ImageGeometry;
-use cataglyph_core::Pose2;
-use cataglyph_render::{presets, Intrinsics, Scene, Supersample, TextureSearch, World};
-use cataglyph_robot::acquisition::{plan_views, sweep, SweepPlan};
+use cataglyph_core::{Pinhole, Pose2};
+use cataglyph_render::{presets, Scene, Supersample, TextureSearch, World};
 use cataglyph_robot::sim_link::spawn_pty;
 use cataglyph_robot::sim_pioneer::{PioneerSim, PioneerSimConfig};
-use cataglyph_robot::{Camera, Compass, LinkState, MobileBase, PanTilt, RobotError};
+use cataglyph_robot_api::acquisition::{plan_views, sweep, SweepPlan};
+use cataglyph_robot_api::{Camera, Compass, DeviceError, LinkState, MobileBase, PanTilt};
 use cataglyph_sim::{
     CompassNoise, OdometryNoise, PanTiltCameraConfig, PanoramaCameraConfig, PoseSource, SimFaults,
     SimPanTilt, SimPanoramaCamera, SimRobot, SimRobotConfig, PTU46_LIMITS,
 };
 
 fn block_on<F: Future>(f: F) -> F::Output {
-    cataglyph_robot::tokio::runtime::Builder::new_current_thread()
+    tokio::runtime::Builder::new_current_thread()
         .enable_all()
         .build()
         .unwrap()
@@ -101,7 +101,7 @@ fn driving_one_metre_moves_the_robot_one_metre() {
     // one pose per tick, and the clock advanced by as many ticks
     let ticks = r.trajectory().len() - 1;
     assert_eq!(r.now(), Duration::from_secs_f64(ticks as f64 * tick));
-    assert_eq!(r.state().sips, ticks as u64);
+    assert_eq!(r.state().updates, ticks as u64);
 }
 
 #[test]
@@ -243,7 +243,7 @@ fn compass_has_the_configured_bias_and_noise() {
 }
 
 /// Drives at full speed for `secs` of simulated time; the last state.
-fn push_on(r: &SimRobot, secs: f64) -> cataglyph_robot::BaseState {
+fn push_on(r: &SimRobot, secs: f64) -> cataglyph_robot_api::BaseState {
     block_on(async {
         r.set_velocity(0.5, 0.0).await.unwrap();
         let mut s = r.state();
@@ -359,7 +359,7 @@ fn a_stuck_base_takes_commands_and_goes_nowhere() {
     assert!(!s.moving);
     // a turn that cannot happen times out, as the driver's does
     let e = block_on(r.turn_by(1.0)).unwrap_err();
-    assert!(matches!(e, RobotError::Timeout(_)), "{e}");
+    assert!(matches!(e, DeviceError::Timeout(_)), "{e}");
     block_on(r.stop()).unwrap();
     assert_eq!(r.stops(), 1);
 }
@@ -376,7 +376,7 @@ fn a_lost_link_fails_every_command_and_drops_the_motion() {
     assert_eq!(r.faults(), faults);
     assert!(matches!(r.state().link, LinkState::Lost(_)));
     block_on(async {
-        let lost = |e: RobotError| assert!(matches!(e, RobotError::LinkLost(_)), "{e}");
+        let lost = |e: DeviceError| assert!(matches!(e, DeviceError::LinkLost(_)), "{e}");
         lost(r.set_velocity(0.1, 0.0).await.unwrap_err());
         lost(r.next_state().await.unwrap_err());
         lost(r.turn_by(0.5).await.unwrap_err());
@@ -565,7 +565,7 @@ fn black_frames_on_demand_and_bad_settings_refused() {
     let mut cam = SimPanoramaCamera::new(scene, inside_cabinet, small_panorama()).unwrap();
     let e = block_on(cam.capture()).unwrap_err();
     assert!(
-        matches!(&e, RobotError::Camera(m) if m.contains("cabinet")),
+        matches!(&e, DeviceError::Camera(m) if m.contains("cabinet")),
         "{e}"
     );
 }
@@ -575,7 +575,7 @@ fn a_sweep_of_the_pan_tilt_camera_returns_the_planned_views() {
     let scene = lab_scene();
     let start = Pose2::new(6.0, 3.0, 0.2);
     let r = robot(start, exact());
-    let k = Intrinsics::from_hfov(96, 72, 60f64.to_radians());
+    let k = Pinhole::from_hfov(96, 72, 60f64.to_radians());
     let ss = Supersample::new(1).unwrap();
     let (mut ptu, mut cam) = SimPanTilt::with_camera(
         scene.clone(),

@@ -7,7 +7,7 @@ use cataglyph_homing::ElevationBand;
 use serde::Serialize;
 
 use crate::motion::DriveConfig;
-use crate::NavError;
+use crate::{ConfigProblem, NavError};
 
 /// What gives a leg its direction and says "arrived".
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize)]
@@ -104,26 +104,24 @@ impl NavConfig {
         let positive = |v: f64| v.is_finite() && v > 0.0;
         if !(positive(self.step) && positive(self.arrival_step) && positive(self.via_arrival_step))
         {
-            return Err(NavError::Config(
-                "step and arrival steps must be positive metres".into(),
-            ));
+            return Err(ConfigProblem::Steps.into());
         }
         if self.arrival_step >= self.step || self.via_arrival_step >= self.step {
-            return Err(NavError::Config(format!(
-                "arrival steps ({} and {} m) must be below the step ({} m)",
-                self.arrival_step, self.via_arrival_step, self.step
-            )));
+            return Err(ConfigProblem::ArrivalSteps {
+                arrival: self.arrival_step,
+                via: self.via_arrival_step,
+                step: self.step,
+            }
+            .into());
         }
         if !(positive(self.arrival_parallax)
             && positive(self.via_arrival_parallax)
             && positive(self.at_place_parallax))
         {
-            return Err(NavError::Config(
-                "arrival and at-place parallaxes must be positive radians".into(),
-            ));
+            return Err(ConfigProblem::Parallaxes.into());
         }
         if !(positive(self.drive.speed) && positive(self.drive.creep)) {
-            return Err(NavError::Config("speeds must be positive".into()));
+            return Err(ConfigProblem::Speeds.into());
         }
         Ok(())
     }

@@ -27,7 +27,7 @@ use std::f64::consts::FRAC_PI_2;
 use cataglyph_core::angle::{angular_difference, wrap_pi};
 use cataglyph_core::Bearing;
 use cataglyph_homing::{ElevationBand, Snapshot, StepKind};
-use cataglyph_robot::traits::{Compass, MobileBase};
+use cataglyph_robot_api::{Compass, MobileBase};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use tokio::time::Instant;
@@ -42,7 +42,7 @@ pub use report::{LegReport, NavEvent, NavFailure, NavReport};
 use step::{Decision, Move, Signal, StepInput, StepSource};
 
 use crate::motion::{drive, turn, DriveOutcome};
-use crate::{NavError, NavMap, Observation, PanoramaSource};
+use crate::{LostReason, MapProblem, NavError, NavMap, Observation, PanoramaSource};
 
 /// The robot as the loop sees it.
 pub struct Robot<'a> {
@@ -158,17 +158,14 @@ impl<'m> Navigator<'m> {
 
     fn check_time(&self, run: &Run<'_, '_>) -> Result<(), NavError> {
         if run.started.elapsed() > self.config.max_duration {
-            return Err(NavError::Budget(format!(
-                "the navigation took longer than {:.0} s",
-                self.config.max_duration.as_secs_f64()
-            )));
+            return Err(NavError::Budget(self.config.max_duration));
         }
         Ok(())
     }
 
     async fn run(&self, run: &mut Run<'_, '_>, goal: u32) -> Result<(), NavError> {
         if self.map.place(goal).is_none() {
-            return Err(NavError::Map(format!("no place #{goal} in the map")));
+            return Err(MapProblem::NoPlaceId(goal).into());
         }
         let mut planner = self.map.planner().clone();
         let mut at: Option<u32> = None;
@@ -179,9 +176,7 @@ impl<'m> Navigator<'m> {
                 Some(p) => p,
                 None => {
                     if localisations > self.config.max_relocalisations {
-                        return Err(NavError::Lost(format!(
-                            "{localisations} localisations, and no place where the robot believed it was could be reached and confirmed"
-                        )));
+                        return Err(LostReason::Unconfirmed(localisations).into());
                     }
                     localisations += 1;
                     at = self.localise(run, goal).await?;
@@ -244,10 +239,10 @@ impl<'m> Navigator<'m> {
         let obs = run.robot.panorama.acquire(true).await?;
         let loc = self.map.recognizer().localize(&obs.features)?;
         let Some(best) = loc.best() else {
-            return Err(NavError::Lost(format!(
-                "no place of the map matches the panorama ({} features): the robot is off the map or cannot see",
-                obs.features.len()
-            )));
+            return Err(LostReason::NoMatch {
+                features: obs.features.len(),
+            }
+            .into());
         };
         let (place, parallax) = (best.place, best.parallax);
         let homing_there = loc.ambiguous || parallax > self.config.at_place_parallax;
@@ -281,17 +276,11 @@ impl<'m> Navigator<'m> {
     ) -> Result<LegEnd, NavError> {
         let leg = run.report.legs.len();
         let began = Instant::now();
-        let target = self
-            .map
-            .place(to)
-            .ok_or_else(|| NavError::Map(format!("no place #{to} in the map")))?;
+        let target = self.map.place(to).ok_or(MapProblem::NoPlaceId(to))?;
         let band = self.config.band;
         let home = Snapshot::new(in_band(&target.bearings, band), target.compass);
         if home.bearings.is_empty() {
-            return Err(NavError::Map(format!(
-                "place {} has no feature in the homing band",
-                target.name
-            )));
+            return Err(MapProblem::NoFeatureInBand(target.name.clone()).into());
         }
         run.report.path.push(target.name.clone());
         let mut source = Signal::for_leg(
@@ -318,7 +307,7 @@ impl<'m> Navigator<'m> {
                 .robot
                 .compass
                 .compass_heading()
-                .ok_or_else(|| NavError::Lost("the compass gives no heading".into()))?;
+                .ok_or(LostReason::NoCompassHeading)?;
             let obs = run
                 .robot
                 .panorama

@@ -10,7 +10,7 @@ use cataglyph_homing::{HomingController, HomingFailure, Snapshot, StepKind};
 use rand_chacha::ChaCha8Rng;
 
 use super::HomingSignal;
-use crate::{NavError, NavMap};
+use crate::{MapProblem, NavError, NavMap};
 
 /// What a step sees: the panorama's features, the snapshot of those in the
 /// homing band (compass-aligned), the compass, and the run's random numbers.
@@ -96,10 +96,7 @@ impl StepSource for AlvStep {
                 parallax: None,
                 signal: HomingSignal::Alv,
             })),
-            Err(HomingFailure::EmptyHome) => Err(NavError::Map(format!(
-                "place {} has no feature to home to",
-                self.place
-            ))),
+            Err(HomingFailure::EmptyHome) => Err(MapProblem::NoFeatures(self.place.clone()).into()),
             Err(e @ HomingFailure::EmptyProjections(_)) => Ok(Decision::Fail(e.to_string())),
         }
     }

@@ -8,7 +8,7 @@ use std::path::PathBuf;
 
 use cataglyph_core::geometry::{Columns, ImageGeometry};
 use cataglyph_core::Bearing;
-use cataglyph_panorama::{Gray, Pinhole};
+use cataglyph_panorama::{Gray, GrayFiles, Pinhole};
 
 /// A full-turn panorama with its geometry.
 pub struct Source {
@@ -120,7 +120,7 @@ impl Source {
                 for (dx, dy) in [(-0.25, -0.25), (0.25, -0.25), (-0.25, 0.25), (0.25, 0.25)] {
                     let (u, v) = (f64::from(x) + dx - cam.cx, f64::from(y) + dy - cam.cy);
                     // forward (cos, sin, 0) * f + right (sin, -cos, 0) * u + down * v
-                    let d = ray_bearing(cam.focal * cp + u * sp, cam.focal * sp - u * cp, -v);
+                    let d = ray_bearing(cam.fx * cp + u * sp, cam.fx * sp - u * cp, -v);
                     acc += self.look(&d);
                 }
                 px.push((acc / 4.0).round() as u8);

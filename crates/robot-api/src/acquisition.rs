@@ -9,7 +9,7 @@ use std::time::Duration;
 
 use cataglyph_core::angle::wrap_pi;
 
-use crate::error::{Result, RobotError};
+use crate::error::{DeviceError, DeviceResult as Result};
 use crate::traits::{Camera, Frame, MobileBase, PanTilt, PanTiltLimits};
 
 /// What to sweep.
@@ -76,13 +76,13 @@ pub struct ViewGroup {
 /// as few robot turns as cover the rest.
 pub fn plan_views(views: usize, limits: &PanTiltLimits) -> Result<Vec<ViewGroup>> {
     if views == 0 {
-        return Err(RobotError::OutOfRange(
+        return Err(DeviceError::OutOfRange(
             "a sweep needs at least one view".into(),
         ));
     }
     let span = limits.pan_max - limits.pan_min;
     if !(span.is_finite() && span >= 0.0) {
-        return Err(RobotError::OutOfRange(format!("pan limits {limits:?}")));
+        return Err(DeviceError::OutOfRange(format!("pan limits {limits:?}")));
     }
     let reach = |a: f64, turn: f64| {
         let pan = wrap_pi(a - turn);
@@ -136,7 +136,7 @@ pub async fn sweep(
     let limits = ptu.limits();
     let groups = plan_views(plan.views, &limits)?;
     if groups.len() > 1 && base.is_none() {
-        return Err(RobotError::OutOfRange(format!(
+        return Err(DeviceError::OutOfRange(format!(
             "the unit pans {:.0} degrees; the other views need the robot to turn, and no base was given",
             (limits.pan_max - limits.pan_min).to_degrees()
         )));

@@ -11,8 +11,7 @@ use std::pin::Pin;
 use cataglyph_core::Pose2;
 use serde::Serialize;
 
-use crate::codec::DecoderStats;
-use crate::error::Result;
+use crate::error::DeviceResult as Result;
 
 /// A boxed, sendable future: what the traits' waiting methods return.
 pub type BoxFuture<'a, T> = Pin<Box<dyn Future<Output = T> + Send + 'a>>;
@@ -20,9 +19,9 @@ pub type BoxFuture<'a, T> = Pin<Box<dyn Future<Output = T> + Send + 'a>>;
 /// Whether the link to the base is up.
 #[derive(Debug, Clone, PartialEq, Eq, Serialize)]
 pub enum LinkState {
-    /// Connected, SIPs arriving.
+    /// Connected, state updates arriving.
     Up,
-    /// No SIP in time, or the link failed: the reason.
+    /// No update in time, or the link failed: the reason.
     Lost(String),
     /// Closed on purpose: the reason (shutdown, Ctrl-C, drop).
     Closed(String),
@@ -59,18 +58,17 @@ pub struct BaseState {
     pub compass: Option<f64>,
     /// Latest sonar ranges, metres, by sonar number.
     pub sonar: Vec<(u8, f64)>,
-    /// SIPs taken in so far.
-    pub sips: u64,
-    /// SIPs refused as physically impossible (a corrupted packet that passed the checksum).
+    /// State updates taken in so far (on a Pioneer, one per SIP).
+    pub updates: u64,
+    /// Updates refused as physically impossible (on a serial link, a corrupted
+    /// packet that passed the checksum).
     pub implausible: u64,
-    /// What the stream decoder kept and dropped.
-    pub link_stats: DecoderStats,
     /// Whether the link is up.
     pub link: LinkState,
 }
 
 impl BaseState {
-    /// A state before any SIP.
+    /// A state before any update.
     pub fn initial() -> Self {
         BaseState {
             pose: Pose2::new(0.0, 0.0, 0.0),
@@ -86,9 +84,8 @@ impl BaseState {
             moving: false,
             compass: None,
             sonar: Vec::new(),
-            sips: 0,
+            updates: 0,
             implausible: 0,
-            link_stats: DecoderStats::default(),
             link: LinkState::Up,
         }
     }
