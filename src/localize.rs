@@ -1,5 +1,6 @@
 //! `cataglyph localize`: which place of a map a panorama was taken at.
 
+use cataglyph_core::PlaceId;
 use std::path::PathBuf;
 
 use anyhow::{bail, Context, Result};
@@ -48,7 +49,7 @@ pub struct LocalizeArgs {
 /// One hypothesis as printed (degrees).
 #[derive(Serialize)]
 struct Row {
-    place: u32,
+    place: PlaceId,
     name: String,
     inliers: usize,
     probability: f64,

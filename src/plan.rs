@@ -1,5 +1,6 @@
 //! `cataglyph plan`: the shortest route of places through a map's place graph.
 
+use cataglyph_core::PlaceId;
 use std::path::PathBuf;
 
 use anyhow::{Context, Result};
@@ -33,7 +34,7 @@ pub struct PlanArgs {
 #[derive(Serialize)]
 struct RouteJson<'a> {
     path: Vec<&'a str>,
-    ids: &'a [u32],
+    ids: &'a [PlaceId],
     length_m: f64,
 }
 

@@ -6,7 +6,7 @@ use common::{cataglyph, map_build, ok, one_line_error, small_room_grid, temp};
 
 use std::path::PathBuf;
 
-use cataglyph_core::{Bearing, Descriptor, Feature, Pose2};
+use cataglyph_core::{Bearing, Descriptor, Feature, PlaceId, Pose2};
 use cataglyph_map::{MapWriter, NewPlace, Provenance};
 
 /// Three places on a line, 0.5 m apart, each with two features.
@@ -35,8 +35,8 @@ fn write_map(dir: &std::path::Path) -> PathBuf {
             .with_image(format!("{i}_0.png"));
         w.add_place(&place).unwrap();
     }
-    w.add_edge(0, 1, Some(0.5)).unwrap();
-    w.add_edge(1, 2, Some(0.5)).unwrap();
+    w.add_edge(PlaceId(0), PlaceId(1), Some(0.5)).unwrap();
+    w.add_edge(PlaceId(1), PlaceId(2), Some(0.5)).unwrap();
     w.finish().unwrap();
     path
 }

@@ -7,7 +7,7 @@ use common::{cataglyph, ok, one_line_error, temp};
 
 use std::path::{Path, PathBuf};
 
-use cataglyph_core::Pose2;
+use cataglyph_core::{PlaceId, Pose2};
 use cataglyph_map::{MapWriter, NewPlace, Provenance};
 
 /// A 3 x 2 grid of places 0.5 m apart named `x_y` (ids 0-5, row by row),
@@ -23,12 +23,12 @@ fn write_map(dir: &Path) -> PathBuf {
             f64::from(y) * 0.5,
             0.0,
         ));
-        assert_eq!(w.add_place(&place).unwrap(), i);
+        assert_eq!(w.add_place(&place).unwrap(), PlaceId(i));
     }
     w.add_place(&NewPlace::new("island", Vec::new()).with_pose(Pose2::new(5.0, 5.0, 0.0)))
         .unwrap();
     for (a, b) in [(0, 1), (1, 2), (3, 4), (4, 5), (0, 3), (1, 4), (2, 5)] {
-        w.add_edge(a, b, Some(0.5)).unwrap();
+        w.add_edge(PlaceId(a), PlaceId(b), Some(0.5)).unwrap();
     }
     w.finish().unwrap();
     path

@@ -27,7 +27,7 @@ use cataglyph_core::geometry::ImageGeometry;
 use cataglyph_core::{Feature, Pose2};
 use cataglyph_features::GrayImage;
 use cataglyph_localize::{PlaceRecognizer, RecognizerConfig};
-use cataglyph_map::{Map, PlaceGraph};
+use cataglyph_map::Map;
 use cataglyph_nav::places::recognizer;
 use cataglyph_nav::MapCamera;
 use cataglyph_render::world::Lighting;
@@ -131,7 +131,7 @@ impl Outcome {
 /// Localises the 40 seeded queries rendered in `world` over `grid` against `lab`.
 fn queries(lab: &LabMap, grid: &Grid, world: &World, verbose: bool) -> Outcome {
     let map = &lab.map;
-    let graph = PlaceGraph::of(map);
+    let graph = map.place_graph().unwrap();
     let lit = scene(world);
     let mut rng = ChaCha8Rng::seed_from_u64(6);
     let mut poses = Vec::new();

@@ -10,7 +10,7 @@ use std::path::PathBuf;
 use std::sync::Arc;
 
 use cataglyph_app::navigate::{Job, Session};
-use cataglyph_core::Pose2;
+use cataglyph_core::{PlaceId, Pose2};
 use cataglyph_nav::{HomingSignal, NavConfig, NavError, NavFailure, NavReport, PanoramicCamera};
 use cataglyph_render::{Scene, World};
 use cataglyph_robot::sim_link::spawn_pty;
@@ -62,7 +62,7 @@ impl Lab {
     }
 
     /// Edges on the shortest path between two places.
-    fn hops(&self, a: u32, b: u32) -> usize {
+    fn hops(&self, a: PlaceId, b: PlaceId) -> usize {
         self.session
             .places
             .planner()
@@ -88,7 +88,7 @@ fn navigate(
     config: NavConfig,
     robot: &SimRobot,
     camera: &mut PanoramicCamera,
-    goal: u32,
+    goal: PlaceId,
 ) -> Result<NavReport, NavFailure> {
     let job = Job {
         config,
@@ -101,7 +101,7 @@ fn navigate(
 fn simulate(
     lab: &Lab,
     start: Pose2,
-    goal: u32,
+    goal: PlaceId,
     config: NavConfig,
     seed: u64,
 ) -> (Result<NavReport, NavError>, NavReport, SimRobot) {
@@ -132,7 +132,7 @@ fn length(trajectory: &[Pose2]) -> f64 {
 
 /// Ten seeded pairs: start near a random place (within 0.15 m, any heading),
 /// goal at least four edges away.
-fn pairs(lab: &Lab, n: usize) -> Vec<(Pose2, u32, u32)> {
+fn pairs(lab: &Lab, n: usize) -> Vec<(Pose2, PlaceId, PlaceId)> {
     let mut rng = ChaCha8Rng::seed_from_u64(2026);
     let places = lab.session.places.places();
     let mut out = Vec::new();

@@ -24,7 +24,7 @@ use std::time::Duration;
 
 use anyhow::{bail, Context, Result};
 use cataglyph_core::geometry::ImageGeometry;
-use cataglyph_core::Pose2;
+use cataglyph_core::{PlaceId, Pose2};
 use cataglyph_localize::RecognizerConfig;
 use cataglyph_map::Map;
 use cataglyph_nav::navigator::Observer;
@@ -138,7 +138,7 @@ impl Default for SimNoise {
 #[derive(Debug, Clone)]
 pub struct Job {
     /// The goal's place id ([`Session::resolve`]).
-    pub goal: u32,
+    pub goal: PlaceId,
     /// The loop's settings.
     pub config: NavConfig,
     /// Which robot.
@@ -158,7 +158,7 @@ impl Job {
     /// A run to `goal` with the loop's default settings, on the simulated robot
     /// in the map's world, from the map's first place, with the default noise
     /// and seed 1 (`navigate`'s defaults).
-    pub fn new(goal: u32) -> Self {
+    pub fn new(goal: PlaceId) -> Self {
         Self {
             goal,
             config: NavConfig::default(),
@@ -184,7 +184,7 @@ pub struct Session {
 /// The result of a run, with what the summary and the plot need.
 pub struct Outcome {
     /// The goal's place id.
-    pub goal: u32,
+    pub goal: PlaceId,
     /// The report, or the failure with the report so far.
     pub result: Result<NavReport, NavFailure>,
     /// The driven trajectory: the true pose in simulation, odometry on the
@@ -265,7 +265,7 @@ impl Session {
     }
 
     /// The place id of `goal`: a place name or `#ID`.
-    pub fn resolve(&self, goal: &str) -> Result<u32> {
+    pub fn resolve(&self, goal: &str) -> Result<PlaceId> {
         Ok(self.places.resolve(goal)?.id)
     }
 
@@ -588,7 +588,7 @@ impl Session {
     }
 
     /// The name of the place `id`.
-    pub fn name(&self, id: u32) -> &str {
+    pub fn name(&self, id: PlaceId) -> &str {
         self.places.place(id).map(|p| p.name.as_str()).unwrap_or("")
     }
 
@@ -630,9 +630,9 @@ impl Session {
             .flat_map(|p| {
                 nav_map
                     .neighbours(p.id)
-                    .iter()
-                    .filter(move |&&q| q > p.id)
-                    .map(move |&q| (p.id, q))
+                    .into_iter()
+                    .filter(move |&q| q > p.id)
+                    .map(move |q| (p.id, q))
             })
             .filter_map(|(a, b)| {
                 let (a, b) = (nav_map.place(a)?, nav_map.place(b)?);

@@ -26,7 +26,7 @@ pub use camera::Pinhole;
 pub use feature::{Descriptor, Feature};
 pub use image::Gray;
 pub use pose::Pose2;
-pub use signature::Signature;
+pub use signature::{PlaceId, Signature};
 
 /// The examples of the crate's README, run as doctests.
 #[cfg(doctest)]

@@ -8,7 +8,7 @@
 //! RAYON_NUM_THREADS=1 cargo bench -p cataglyph-localize --bench localize
 use std::time::Duration;
 
-use cataglyph_core::{Bearing, Descriptor, Feature, Signature};
+use cataglyph_core::{Bearing, Descriptor, Feature, PlaceId, Signature};
 use cataglyph_localize::essential::{Correspondence, EightPoint, PlanarTwoPoint, RelativePose};
 use cataglyph_localize::matching::{match_descriptors, DescriptorSet, MatchConfig};
 use cataglyph_localize::ransac::{ransac, Estimator, RansacConfig};
@@ -111,7 +111,7 @@ fn signature(k: u32) -> Signature {
             descriptor: Some(Descriptor(sift_like(&mut rng))),
         })
         .collect();
-    Signature::new(k, format!("p{k}"), features)
+    Signature::new(PlaceId(k), format!("p{k}"), features)
 }
 
 /// The robot 0.5 m from place `k`, turned by 0.8 rad: half of the place's

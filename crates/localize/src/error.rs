@@ -1,3 +1,4 @@
+use cataglyph_core::PlaceId;
 use thiserror::Error;
 
 /// What can go wrong when localising: data that does not fit together (a map's
@@ -29,7 +30,7 @@ pub enum LocalizeError {
     NoPlaces,
     /// Two places share an id.
     #[error("two places have the id {0}")]
-    DuplicatePlace(u32),
+    DuplicatePlace(PlaceId),
     /// A setting out of its range.
     #[error("invalid setting: {0}")]
     InvalidConfig(String),

@@ -11,7 +11,7 @@
 
 use std::borrow::Borrow;
 
-use cataglyph_core::{Feature, Signature};
+use cataglyph_core::{Feature, PlaceId, Signature};
 use nalgebra::Vector3;
 
 use crate::essential::refine::{refine, Motion};
@@ -181,7 +181,7 @@ impl Default for RecognizerConfig {
 #[derive(Debug, Clone, PartialEq)]
 pub struct Hypothesis {
     /// The place's id in the map.
-    pub place: u32,
+    pub place: PlaceId,
     /// The place's name.
     pub name: String,
     /// Descriptor matches before verification.
@@ -222,7 +222,7 @@ impl Localization {
 }
 
 struct Place {
-    id: u32,
+    id: PlaceId,
     name: String,
     descriptors: DescriptorSet,
     /// Unit bearing of each descriptor's feature.
@@ -382,7 +382,7 @@ impl PlaceRecognizer {
     pub fn localize_among(
         &self,
         query: &[Feature],
-        places: &[u32],
+        places: &[PlaceId],
     ) -> Result<Localization, LocalizeError> {
         let Some((descriptors, bearings)) = self.query(query)? else {
             return Ok(Localization::default());
@@ -465,7 +465,8 @@ impl PlaceRecognizer {
             })
             .collect();
         let ransac_config = RansacConfig {
-            seed: self.config.ransac.seed ^ u64::from(place.id).wrapping_mul(0x9e37_79b9_7f4a_7c15),
+            seed: self.config.ransac.seed
+                ^ u64::from(place.id.0).wrapping_mul(0x9e37_79b9_7f4a_7c15),
             ..self.config.ransac
         };
         let consensus = match self.config.model {

@@ -1,6 +1,6 @@
 //! A map written with its vocabulary, read back, and localised against: how
 //! `cataglyph map build` and `cataglyph localize` put the two crates together.
-use cataglyph_core::{Bearing, Descriptor, Feature};
+use cataglyph_core::{Bearing, Descriptor, Feature, PlaceId};
 use cataglyph_localize::vocabulary::{Vocabulary, VocabularyConfig, FORMAT};
 use cataglyph_localize::{PlaceRecognizer, RecognizerConfig};
 use cataglyph_map::{Map, MapWriter, NewPlace, Provenance, StoredVocabulary};
@@ -56,7 +56,7 @@ fn a_stored_vocabulary_localises_like_a_fresh_one() {
     let signatures: Vec<_> = (0..12u32)
         .map(|k| {
             cataglyph_core::Signature::new(
-                k,
+                PlaceId(k),
                 format!("p{k}"),
                 features(&places[k as usize], Vector3::zeros()),
             )
@@ -96,7 +96,7 @@ fn a_stored_vocabulary_localises_like_a_fresh_one() {
     // The robot 0.4 m from place 7 sees its points again.
     let query = features(&places[7], Vector3::new(0.3, 0.25, 0.0));
     let best = from_map.localize(&query).unwrap();
-    assert_eq!(best.best().unwrap().place, 7);
+    assert_eq!(best.best().unwrap().place, PlaceId(7));
     assert_eq!(best.best().unwrap().name, "p7");
     // Direction towards the place seen from the robot: back to the origin.
     let truth = (-0.25f64).atan2(-0.3);

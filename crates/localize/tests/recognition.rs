@@ -8,7 +8,7 @@
 //! This is the synthetic stand-in for the rendered-data test of the issue,
 //! which needs the renderer and the feature detector.
 use cataglyph_core::angle::angular_difference;
-use cataglyph_core::{Bearing, Descriptor, Feature, Pose2, Signature};
+use cataglyph_core::{Bearing, Descriptor, Feature, PlaceId, Pose2, Signature};
 use cataglyph_localize::vocabulary::VocabularyConfig;
 use cataglyph_localize::{GeometryModel, PlaceRecognizer, RecognizerConfig};
 use nalgebra::Vector3;
@@ -92,7 +92,11 @@ fn map(w: &World) -> Vec<Signature> {
     (0..GRID * GRID)
         .map(|i| {
             let features = observe(w, &grid_pose(i), &mut rng, |d, _| d.to_vec(), 0.0);
-            Signature::new(i as u32, format!("{}_{}", i % GRID, i / GRID), features)
+            Signature::new(
+                PlaceId(i as u32),
+                format!("{}_{}", i % GRID, i / GRID),
+                features,
+            )
         })
         .collect()
 }
@@ -148,7 +152,7 @@ fn run(recognizer: &PlaceRecognizer, w: &World, queries: usize) -> (f64, f64, f6
                     .total_cmp(&pose.distance_to(&grid_pose(b)))
             })
             .unwrap();
-        let place = grid_pose(best.place as usize);
+        let place = grid_pose(best.place.0 as usize);
         let steps = place.distance_to(&grid_pose(nearest)) / SPACING;
         if steps < 1.01 {
             good += 1;
@@ -239,7 +243,7 @@ fn a_query_at_a_map_place_is_unambiguous_and_bad_queries_are_errors() {
     let at = Pose2::new(grid_pose(12).x, grid_pose(12).y, 1.0);
     let result = recognizer.localize(&query(&w, &at, &mut rng)).unwrap();
     let best = result.best().unwrap();
-    assert_eq!(best.place, 12);
+    assert_eq!(best.place, PlaceId(12));
     assert!(!result.ambiguous);
     assert!(best.probability > result.hypotheses[1].probability);
     assert!(angular_difference(best.heading, -1.0).to_degrees() < 1.0);
@@ -272,7 +276,7 @@ fn a_query_at_a_map_place_is_unambiguous_and_bad_queries_are_errors() {
 fn two_identical_places_are_ambiguous() {
     let w = world(7);
     let mut signatures = map(&w);
-    let copy = Signature::new(100, "copy", signatures[6].features.clone());
+    let copy = Signature::new(PlaceId(100), "copy", signatures[6].features.clone());
     signatures.push(copy);
     let recognizer = PlaceRecognizer::new(&signatures, RecognizerConfig::default()).unwrap();
     let mut rng = ChaCha8Rng::seed_from_u64(4);
@@ -280,8 +284,11 @@ fn two_identical_places_are_ambiguous() {
         .localize(&query(&w, &grid_pose(6), &mut rng))
         .unwrap();
     assert!(result.ambiguous);
-    let top: Vec<u32> = result.hypotheses[..2].iter().map(|h| h.place).collect();
-    assert!(top.contains(&6) && top.contains(&100), "{top:?}");
+    let top: Vec<PlaceId> = result.hypotheses[..2].iter().map(|h| h.place).collect();
+    assert!(
+        top.contains(&PlaceId(6)) && top.contains(&PlaceId(100)),
+        "{top:?}"
+    );
 }
 
 #[test]
@@ -293,19 +300,30 @@ fn localising_among_a_few_places_ranks_only_those() {
     let features = query(&w, &grid_pose(12), &mut rng);
     // The place itself among its neighbours: on top.
     let among = recognizer
-        .localize_among(&features, &[7, 11, 12, 13, 17])
+        .localize_among(
+            &features,
+            &[
+                PlaceId(7),
+                PlaceId(11),
+                PlaceId(12),
+                PlaceId(13),
+                PlaceId(17),
+            ],
+        )
         .unwrap();
-    assert_eq!(among.best().unwrap().place, 12);
+    assert_eq!(among.best().unwrap().place, PlaceId(12));
     assert!(among
         .hypotheses
         .iter()
-        .all(|h| [7, 11, 12, 13, 17].contains(&h.place)));
+        .all(|h| [7, 11, 12, 13, 17].map(PlaceId).contains(&h.place)));
     // Without the place: another one of those asked, or none; never place 12.
-    let without = recognizer.localize_among(&features, &[0, 24, 999]).unwrap();
+    let without = recognizer
+        .localize_among(&features, &[PlaceId(0), PlaceId(24), PlaceId(999)])
+        .unwrap();
     assert!(without
         .hypotheses
         .iter()
-        .all(|h| [0, 24].contains(&h.place)));
+        .all(|h| [0, 24].map(PlaceId).contains(&h.place)));
     assert!(recognizer
         .localize_among(&features, &[])
         .unwrap()

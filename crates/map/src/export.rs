@@ -4,6 +4,7 @@
 
 use std::io::Write;
 
+use cataglyph_core::PlaceId;
 use serde::Serialize;
 
 use crate::schema::SCHEMA_VERSION;
@@ -128,7 +129,7 @@ struct ExportFeature<'a> {
 
 #[derive(Serialize)]
 struct ExportPlace<'a> {
-    id: u32,
+    id: PlaceId,
     name: &'a str,
     pose: Option<ExportPose>,
     compass_deg: Option<f64>,

@@ -11,7 +11,8 @@
 //! - records: [`Provenance`], [`NewPlace`], [`Place`], [`Edge`], [`StoredVocabulary`];
 //! - [`store`]: [`MapWriter`] (every write in a transaction; a build that
 //!   does not reach [`MapWriter::finish`] never loads) and [`Map`];
-//! - [`graph`]: the place graph and the rules that make its edges;
+//! - [`edge_rule`]: the rules that make the edges of the place graph (the
+//!   graph itself is the planner's);
 //! - [`export`]: the summary of `cataglyph map info` and the JSON export.
 //!
 //! ```
@@ -38,16 +39,16 @@
 #![deny(missing_docs)]
 
 pub mod blob;
+pub mod edge_rule;
 mod error;
 pub mod export;
-pub mod graph;
 mod provenance;
 mod records;
 pub mod schema;
 pub mod store;
 
+pub use edge_rule::EdgeRule;
 pub use error::MapError;
-pub use graph::{EdgeRule, PlaceGraph};
 pub use provenance::{DuplicatesRecord, MapProvenance, VocabularyRecord};
 pub use records::{Edge, NewPlace, Place, Provenance, StoredVocabulary};
 pub use store::{Map, MapWriter};

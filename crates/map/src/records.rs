@@ -1,7 +1,7 @@
 //! What a map holds, record by record: how it was made, its places (to add,
 //! and as loaded), the edges of the place graph and the stored vocabulary.
 
-use cataglyph_core::{Feature, Pose2, Signature};
+use cataglyph_core::{Feature, PlaceId, Pose2, Signature};
 use serde::{Deserialize, Serialize};
 
 /// How a map was made: the feature detector and its parameters.
@@ -73,7 +73,7 @@ impl NewPlace {
 #[derive(Debug, Clone, PartialEq)]
 pub struct Place {
     /// Its id in the map.
-    pub id: u32,
+    pub id: PlaceId,
     /// Its name.
     pub name: String,
     /// Its pose, if known.
@@ -97,9 +97,9 @@ impl Place {
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Edge {
     /// One place.
-    pub a: u32,
+    pub a: PlaceId,
     /// The other place.
-    pub b: u32,
+    pub b: PlaceId,
     /// Length or cost of the edge (metres where poses are known), if any.
     pub weight: Option<f64>,
 }

@@ -9,7 +9,8 @@
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 
-use cataglyph_core::{Bearing, Feature, Pose2, Signature};
+use cataglyph_core::{Bearing, Feature, PlaceId, Pose2, Signature};
+use cataglyph_planner::{PlanError, Planner};
 use rusqlite::{params, Connection, OpenFlags};
 
 use crate::records::{Edge, NewPlace, Place, Provenance, StoredVocabulary};
@@ -92,7 +93,7 @@ impl MapWriter {
     /// An error for an empty or repeated name, a non-finite number, an
     /// elevation outside [-pi/2, pi/2], a negative scale, or a descriptor whose
     /// length differs from the map's first.
-    pub fn add_place(&mut self, place: &NewPlace) -> Result<u32, MapError> {
+    pub fn add_place(&mut self, place: &NewPlace) -> Result<PlaceId, MapError> {
         if place.name.is_empty() {
             return Err(MapError::Invalid("a place needs a name".into()));
         }
@@ -136,7 +137,7 @@ impl MapWriter {
                 }
             }
         }
-        let id = self.places;
+        let id = PlaceId(self.places);
         // A savepoint per place: a place that fails half-way leaves nothing.
         self.conn.execute_batch("SAVEPOINT place")?;
         if let Err(e) = self.insert_place(id, place, pose, compass) {
@@ -161,7 +162,7 @@ impl MapWriter {
     /// The rows of one place, inside the savepoint of [`MapWriter::add_place`].
     fn insert_place(
         &self,
-        id: u32,
+        id: PlaceId,
         place: &NewPlace,
         pose: Option<(f64, f64, f64)>,
         compass: Option<f64>,
@@ -169,7 +170,7 @@ impl MapWriter {
         self.conn
             .execute(
                 "INSERT INTO places (id, name, x, y, heading, compass, image) VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7)",
-                params![id, place.name, pose.map(|p| p.0), pose.map(|p| p.1), pose.map(|p| p.2), compass, place.image],
+                params![id.0, place.name, pose.map(|p| p.0), pose.map(|p| p.1), pose.map(|p| p.2), compass, place.image],
             )
             .map_err(|e| match e.sqlite_error_code() {
                 Some(rusqlite::ErrorCode::ConstraintViolation) => {
@@ -183,7 +184,7 @@ impl MapWriter {
         for (i, f) in place.features.iter().enumerate() {
             let d = f.descriptor.as_ref().map(blob::encode);
             insert.execute(params![
-                id,
+                id.0,
                 i as i64,
                 f.bearing.azimuth,
                 f.bearing.elevation,
@@ -196,13 +197,18 @@ impl MapWriter {
 
     /// Adds an edge between two places already added; an error for a loop,
     /// an unknown place, a repeated edge or a negative or non-finite weight.
-    pub fn add_edge(&mut self, a: u32, b: u32, weight: Option<f64>) -> Result<(), MapError> {
+    pub fn add_edge(
+        &mut self,
+        a: PlaceId,
+        b: PlaceId,
+        weight: Option<f64>,
+    ) -> Result<(), MapError> {
         if a == b {
             return Err(MapError::Invalid(format!(
                 "an edge from place {a} to itself"
             )));
         }
-        if a.max(b) >= self.places {
+        if a.max(b).0 >= self.places {
             return Err(MapError::Invalid(format!(
                 "an edge to place {}, which is not in the map",
                 a.max(b)
@@ -217,7 +223,7 @@ impl MapWriter {
         self.conn
             .execute(
                 "INSERT INTO edges (a, b, weight) VALUES (?1, ?2, ?3)",
-                params![lo, hi, weight],
+                params![lo.0, hi.0, weight],
             )
             .map_err(|e| match e.sqlite_error_code() {
                 Some(rusqlite::ErrorCode::ConstraintViolation) => {
@@ -307,7 +313,7 @@ impl Map {
     }
 
     /// The place with an id.
-    pub fn place(&self, id: u32) -> Option<&Place> {
+    pub fn place(&self, id: PlaceId) -> Option<&Place> {
         self.places
             .binary_search_by_key(&id, |p| p.id)
             .ok()
@@ -322,6 +328,18 @@ impl Map {
     /// The stored vocabulary, if the map has one.
     pub fn vocabulary(&self) -> Option<&StoredVocabulary> {
         self.vocabulary.as_ref()
+    }
+
+    /// The place graph of the map, for planning and for the neighbours of a
+    /// place: the planner over its places and edges (an edge stored without
+    /// a weight weighs the distance between posed places, else 1). An error
+    /// only for what the planner refuses and a map that passed its checks on
+    /// open cannot hold (two places of one name, say).
+    pub fn place_graph(&self) -> Result<Planner, PlanError> {
+        Planner::new(
+            self.places.iter().map(|p| (p.id, p.name.clone(), p.pose)),
+            self.edges.iter().map(|e| (e.a, e.b, e.weight)),
+        )
     }
 
     /// Every place's signature, for localisation.
@@ -353,7 +371,7 @@ fn load(conn: &Connection, path: &Path) -> Result<Map, MapError> {
     let mut rows = stmt.query([])?;
     while let Some(r) = rows.next()? {
         let id: i64 = r.get(0)?;
-        let id = u32::try_from(id).map_err(|_| corrupt(format!("place id {id}")))?;
+        let id = PlaceId(u32::try_from(id).map_err(|_| corrupt(format!("place id {id}")))?);
         let xyh: (Option<f64>, Option<f64>, Option<f64>) = (r.get(2)?, r.get(3)?, r.get(4)?);
         let pose = match xyh {
             (Some(x), Some(y), Some(h)) if x.is_finite() && y.is_finite() && h.is_finite() => {
@@ -382,7 +400,8 @@ fn load(conn: &Connection, path: &Path) -> Result<Map, MapError> {
         });
     }
     drop(rows);
-    let index: HashMap<u32, usize> = places.iter().enumerate().map(|(i, p)| (p.id, i)).collect();
+    let index: HashMap<PlaceId, usize> =
+        places.iter().enumerate().map(|(i, p)| (p.id, i)).collect();
 
     let mut stmt =
         conn.prepare("SELECT place, idx, azimuth, elevation, scale, descriptor FROM features ORDER BY place, idx")?;
@@ -393,7 +412,7 @@ fn load(conn: &Connection, path: &Path) -> Result<Map, MapError> {
         let idx: i64 = r.get(1)?;
         let owner = u32::try_from(place)
             .ok()
-            .and_then(|p| index.get(&p))
+            .and_then(|p| index.get(&PlaceId(p)))
             .ok_or_else(|| corrupt(format!("a feature of place {place}, which does not exist")))?;
         let list = &mut places[*owner].features;
         if idx != list.len() as i64 {
@@ -443,7 +462,12 @@ fn load(conn: &Connection, path: &Path) -> Result<Map, MapError> {
     let mut edges = Vec::new();
     while let Some(r) = rows.next()? {
         let (a, b, weight): (i64, i64, Option<f64>) = (r.get(0)?, r.get(1)?, r.get(2)?);
-        let known = |v: i64| u32::try_from(v).ok().filter(|v| index.contains_key(v));
+        let known = |v: i64| {
+            u32::try_from(v)
+                .ok()
+                .map(PlaceId)
+                .filter(|v| index.contains_key(v))
+        };
         match (known(a), known(b)) {
             (Some(a), Some(b)) if a < b && weight.map_or(true, |w| w.is_finite() && w >= 0.0) => {
                 edges.push(Edge { a, b, weight })

@@ -5,8 +5,8 @@ use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::time::{Duration, Instant};
 
-use cataglyph_core::{Bearing, Descriptor, Feature, Pose2};
-use cataglyph_map::{Map, MapError, MapWriter, NewPlace, PlaceGraph, Provenance, StoredVocabulary};
+use cataglyph_core::{Bearing, Descriptor, Feature, PlaceId, Pose2};
+use cataglyph_map::{Map, MapError, MapWriter, NewPlace, Provenance, StoredVocabulary};
 use proptest::prelude::*;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -59,10 +59,10 @@ fn write_map(path: &Path, n: u32) -> Vec<NewPlace> {
     }
     for i in 0..n {
         if i % 5 != 4 && i + 1 < n {
-            w.add_edge(i, i + 1, Some(0.5)).unwrap();
+            w.add_edge(PlaceId(i), PlaceId(i + 1), Some(0.5)).unwrap();
         }
         if i + 5 < n {
-            w.add_edge(i + 5, i, Some(0.5)).unwrap();
+            w.add_edge(PlaceId(i + 5), PlaceId(i), Some(0.5)).unwrap();
         }
     }
     w.set_vocabulary(&StoredVocabulary {
@@ -85,20 +85,21 @@ fn a_map_reads_back_as_written() {
     assert_eq!(map.provenance().parameters["min_area"], 60);
     assert_eq!(map.places().len(), 20);
     for (i, (got, want)) in map.places().iter().zip(&written).enumerate() {
-        assert_eq!(got.id, i as u32);
+        assert_eq!(got.id, PlaceId(i as u32));
         assert_eq!(got.name, want.name);
         assert_eq!(got.pose, want.pose);
         assert_eq!(got.compass, want.compass);
         assert_eq!(got.image, want.image);
         assert_eq!(got.features, want.features);
     }
-    assert_eq!(map.place(7).unwrap().name, "2_1");
+    assert_eq!(map.place(PlaceId(7)).unwrap().name, "2_1");
     assert_eq!(map.signatures()[3].features.len(), 40);
     // 4 rows of 4 horizontal edges, 5 columns of 3 vertical ones.
     assert_eq!(map.edges().len(), 16 + 15);
     assert!(map.edges().iter().all(|e| e.a < e.b));
-    let graph = PlaceGraph::of(&map);
-    assert_eq!(graph.neighbours(6), vec![1, 5, 7, 11]);
+    // The stored graph, as the planner (the one place graph) reads it.
+    let graph = map.place_graph().unwrap();
+    assert_eq!(graph.neighbours(PlaceId(6)), [1, 5, 7, 11].map(PlaceId));
     assert_eq!(map.vocabulary().unwrap().data, vec![1, 2, 3]);
     std::fs::remove_dir_all(&dir).unwrap();
 }
@@ -161,9 +162,9 @@ fn bad_content_is_refused_when_written() {
     }
     // The failed places left nothing: "b" is free and the next id is 1.
     let b = w.add_place(&NewPlace::new("b", vec![])).unwrap();
-    assert_eq!(b, 1);
+    assert_eq!(b, PlaceId(1));
     assert!(w.add_edge(a, a, None).is_err());
-    assert!(w.add_edge(a, 9, None).is_err());
+    assert!(w.add_edge(a, PlaceId(9), None).is_err());
     assert!(w.add_edge(a, b, Some(-1.0)).is_err());
     w.add_edge(b, a, None).unwrap();
     assert!(w.add_edge(a, b, None).is_err());

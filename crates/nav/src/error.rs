@@ -2,6 +2,7 @@
 
 use std::time::Duration;
 
+use cataglyph_core::PlaceId;
 use thiserror::Error;
 
 /// Why the loop stopped before the goal, or could not start. Every variant
@@ -59,7 +60,7 @@ pub enum MapProblem {
     #[error("place {id} ({name}) has no compass heading; ALV homing aligns every snapshot by the heading it was taken at")]
     NoCompass {
         /// The place's id.
-        id: u32,
+        id: PlaceId,
         /// The place's name.
         name: String,
     },
@@ -70,7 +71,7 @@ pub enum MapProblem {
     UnknownPlace(String),
     /// A place id the map does not have.
     #[error("no place #{0} in the map")]
-    NoPlaceId(u32),
+    NoPlaceId(PlaceId),
     /// A place with no feature in the elevation band homing uses.
     #[error("place {0} has no feature in the homing band")]
     NoFeatureInBand(String),

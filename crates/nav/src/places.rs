@@ -3,7 +3,7 @@
 
 use std::collections::HashMap;
 
-use cataglyph_core::{Bearing, Pose2};
+use cataglyph_core::{Bearing, PlaceId, Pose2};
 use cataglyph_localize::vocabulary::{Vocabulary, FORMAT};
 use cataglyph_localize::{PlaceRecognizer, RecognizerConfig};
 use cataglyph_map::Map;
@@ -36,7 +36,7 @@ pub fn recognizer(map: &Map, config: RecognizerConfig) -> Result<PlaceRecognizer
 #[derive(Debug, Clone, PartialEq)]
 pub struct NavPlace {
     /// Its id in the map.
-    pub id: u32,
+    pub id: PlaceId,
     /// Its name.
     pub name: String,
     /// Where it is, when the map knows (for plots and the simulation's truth).
@@ -50,8 +50,7 @@ pub struct NavPlace {
 /// A map ready to navigate: places, recogniser, planner.
 pub struct NavMap {
     places: Vec<NavPlace>,
-    index: HashMap<u32, usize>,
-    neighbours: HashMap<u32, Vec<u32>>,
+    index: HashMap<PlaceId, usize>,
     recognizer: PlaceRecognizer,
     planner: Planner,
 }
@@ -76,20 +75,11 @@ impl NavMap {
             });
         }
         let recognizer = recognizer(map, config)?;
-        let planner = Planner::new(
-            map.places().iter().map(|p| (p.id, p.name.clone(), p.pose)),
-            map.edges().iter().map(|e| (e.a, e.b, e.weight)),
-        )?;
+        let planner = map.place_graph()?;
         let index = places.iter().enumerate().map(|(i, p)| (p.id, i)).collect();
-        let mut neighbours: HashMap<u32, Vec<u32>> = HashMap::new();
-        for e in map.edges() {
-            neighbours.entry(e.a).or_default().push(e.b);
-            neighbours.entry(e.b).or_default().push(e.a);
-        }
         Ok(Self {
             places,
             index,
-            neighbours,
             recognizer,
             planner,
         })
@@ -101,7 +91,7 @@ impl NavMap {
     }
 
     /// The place with this id.
-    pub fn place(&self, id: u32) -> Option<&NavPlace> {
+    pub fn place(&self, id: PlaceId) -> Option<&NavPlace> {
         self.index.get(&id).map(|&i| &self.places[i])
     }
 
@@ -129,8 +119,8 @@ impl NavMap {
         &self.planner
     }
 
-    /// The places joined to `id` by an edge.
-    pub fn neighbours(&self, id: u32) -> &[u32] {
-        self.neighbours.get(&id).map_or(&[], Vec::as_slice)
+    /// The places joined to `id` by an edge, ascending (the planner's graph).
+    pub fn neighbours(&self, id: PlaceId) -> Vec<PlaceId> {
+        self.planner.neighbours(id)
     }
 }

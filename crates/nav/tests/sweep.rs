@@ -6,7 +6,7 @@ use std::sync::Arc;
 
 use cataglyph_core::angle::angular_difference;
 use cataglyph_core::Pinhole;
-use cataglyph_core::{Pose2, Signature};
+use cataglyph_core::{PlaceId, Pose2, Signature};
 use cataglyph_features::{DetectorKind, Extractor};
 use cataglyph_localize::{PlaceRecognizer, RecognizerConfig};
 use cataglyph_nav::{PanoramaSource, PanoramicCamera, SweepSource};
@@ -36,7 +36,7 @@ fn a_sweep_localises_against_panoramic_signatures() {
             let cam = SimPanoramaCamera::new(scene.clone(), truth, config).unwrap();
             let mut source = PanoramicCamera::new(Box::new(cam), geometry, extractor);
             let obs = rt.block_on(source.acquire(true)).unwrap();
-            Signature::new(i as u32, format!("p{i}"), obs.features)
+            Signature::new(PlaceId(i as u32), format!("p{i}"), obs.features)
         })
         .collect();
     let recognizer = PlaceRecognizer::new(&signatures, RecognizerConfig::default()).unwrap();

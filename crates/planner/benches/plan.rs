@@ -1,25 +1,25 @@
 //! Routes on a 100 x 100 grid of places 0.5 m apart (four neighbours each):
 //! Dijkstra against A*, corner to corner (every place lies on some shortest
 //! route, so both settle the whole grid) and along a row (A* settles the row).
-use cataglyph_core::Pose2;
+use cataglyph_core::{PlaceId, Pose2};
 use cataglyph_planner::{Algorithm, Planner};
 use criterion::{black_box, criterion_group, criterion_main, Criterion};
 
 const SIDE: u32 = 100;
 
-fn id(x: u32, y: u32) -> u32 {
-    y * SIDE + x
+fn id(x: u32, y: u32) -> PlaceId {
+    PlaceId(y * SIDE + x)
 }
 
-fn places() -> impl Iterator<Item = (u32, String, Option<Pose2>)> {
+fn places() -> impl Iterator<Item = (PlaceId, String, Option<Pose2>)> {
     (0..SIDE * SIDE).map(|i| {
         let (x, y) = (i % SIDE, i / SIDE);
         let pose = Pose2::new(f64::from(x) * 0.5, f64::from(y) * 0.5, 0.0);
-        (i, format!("{x}_{y}"), Some(pose))
+        (PlaceId(i), format!("{x}_{y}"), Some(pose))
     })
 }
 
-fn edges() -> Vec<(u32, u32, Option<f64>)> {
+fn edges() -> Vec<(PlaceId, PlaceId, Option<f64>)> {
     let mut edges = Vec::new();
     for y in 0..SIDE {
         for x in 0..SIDE {

@@ -1,6 +1,7 @@
 //! What can go wrong building a planner or asking it for a route, worded for
 //! the person who gave the places: one line, the place's id and its name.
 
+use cataglyph_core::PlaceId;
 use thiserror::Error;
 
 /// An error of the planner: a graph that cannot be built as given, or a
@@ -9,22 +10,22 @@ use thiserror::Error;
 pub enum PlanError {
     /// Two places with the same id.
     #[error("place {0} is listed twice")]
-    DuplicatePlace(u32),
+    DuplicatePlace(PlaceId),
     /// Two places with the same name (a name must say which place it is).
     #[error("places {first} and {second} are both named '{name}'")]
     DuplicateName {
         /// The name.
         name: String,
         /// The place listed first.
-        first: u32,
+        first: PlaceId,
         /// The place listed second.
-        second: u32,
+        second: PlaceId,
     },
     /// A place whose position is not finite.
     #[error("{}: its pose is not finite", label(*place, name))]
     BadPose {
         /// The place.
-        place: u32,
+        place: PlaceId,
         /// Its name.
         name: String,
     },
@@ -32,17 +33,17 @@ pub enum PlanError {
     #[error("the edge {a}-{b} names place {unknown}, which is not in the graph")]
     EdgeToUnknownPlace {
         /// One end as given.
-        a: u32,
+        a: PlaceId,
         /// The other end as given.
-        b: u32,
+        b: PlaceId,
         /// The end that is not a place.
-        unknown: u32,
+        unknown: PlaceId,
     },
     /// An edge from a place to itself.
     #[error("an edge from {} to itself", label(*place, name))]
     SelfLoop {
         /// The place.
-        place: u32,
+        place: PlaceId,
         /// Its name.
         name: String,
     },
@@ -50,24 +51,24 @@ pub enum PlanError {
     #[error("the edge {a}-{b} is listed twice")]
     DuplicateEdge {
         /// One end.
-        a: u32,
+        a: PlaceId,
         /// The other end.
-        b: u32,
+        b: PlaceId,
     },
     /// An edge weight that is not a length: negative, NaN or infinite (given,
     /// or computed from poses).
     #[error("the edge {a}-{b} has weight {weight}, which is not a length (finite, >= 0)")]
     BadWeight {
         /// One end.
-        a: u32,
+        a: PlaceId,
         /// The other end.
-        b: u32,
+        b: PlaceId,
         /// The weight.
         weight: f64,
     },
     /// A place id that is not in the graph.
     #[error("no place {0} in the graph")]
-    UnknownPlace(u32),
+    UnknownPlace(PlaceId),
     /// A place name (or `#ID`) that is not in the graph.
     #[error("no place named '{0}' in the graph")]
     UnknownName(String),
@@ -75,11 +76,11 @@ pub enum PlanError {
     #[error("no edge between {} and {}", label(*a, a_name), label(*b, b_name))]
     UnknownEdge {
         /// One place.
-        a: u32,
+        a: PlaceId,
         /// Its name.
         a_name: String,
         /// The other place.
-        b: u32,
+        b: PlaceId,
         /// Its name.
         b_name: String,
     },
@@ -91,11 +92,11 @@ pub enum PlanError {
     )]
     Unreachable {
         /// The start.
-        from: u32,
+        from: PlaceId,
         /// Its name.
         from_name: String,
         /// The goal.
-        to: u32,
+        to: PlaceId,
         /// Its name.
         to_name: String,
     },
@@ -108,11 +109,11 @@ pub enum PlanError {
     )]
     Blocked {
         /// The start.
-        from: u32,
+        from: PlaceId,
         /// Its name.
         from_name: String,
         /// The goal.
-        to: u32,
+        to: PlaceId,
         /// Its name.
         to_name: String,
         /// How many edges are blocked.
@@ -121,7 +122,7 @@ pub enum PlanError {
 }
 
 /// `place 3 (0_3)`, or `place 3` for a place without a name.
-fn label(id: u32, name: &str) -> String {
+fn label(id: PlaceId, name: &str) -> String {
     if name.is_empty() {
         format!("place {id}")
     } else {
@@ -136,9 +137,9 @@ mod tests {
     #[test]
     fn messages_name_the_places() {
         let e = PlanError::Unreachable {
-            from: 3,
+            from: PlaceId(3),
             from_name: "0_3".into(),
-            to: 17,
+            to: PlaceId(17),
             to_name: "4_2".into(),
         };
         assert_eq!(
@@ -146,7 +147,7 @@ mod tests {
             "no path from place 3 (0_3) to place 17 (4_2): they are in different parts of the graph"
         );
         let e = PlanError::SelfLoop {
-            place: 5,
+            place: PlaceId(5),
             name: String::new(),
         };
         assert_eq!(e.to_string(), "an edge from place 5 to itself");

@@ -3,7 +3,7 @@
 
 use std::collections::{HashMap, HashSet};
 
-use cataglyph_core::Pose2;
+use cataglyph_core::{PlaceId, Pose2};
 use petgraph::graph::{EdgeIndex, NodeIndex, UnGraph};
 use petgraph::unionfind::UnionFind;
 
@@ -16,7 +16,7 @@ const STRAIGHT_LINE_SLACK: f64 = 1e-12;
 /// A place as the planner holds it.
 #[derive(Debug, Clone)]
 pub(crate) struct Node {
-    pub(crate) id: u32,
+    pub(crate) id: PlaceId,
     pub(crate) name: String,
     pub(crate) pose: Option<Pose2>,
 }
@@ -24,7 +24,7 @@ pub(crate) struct Node {
 /// The place graph the robot plans over, and the state of one run: the edges
 /// blocked because a leg along them failed.
 ///
-/// Nodes are places (`u32` ids, as in the map) with a name and an optional
+/// Nodes are places (their [`PlaceId`]s, as in the map) with a name and an optional
 /// [`Pose2`]; edges are undirected and weighted in metres. An edge given
 /// without a weight weighs the Euclidean distance between its two places when
 /// both have a pose, else 1.0 (one leg).
@@ -40,8 +40,8 @@ pub(crate) struct Node {
 #[derive(Debug, Clone)]
 pub struct Planner {
     pub(crate) graph: UnGraph<Node, f64>,
-    index: HashMap<u32, NodeIndex>,
-    by_name: HashMap<String, u32>,
+    index: HashMap<PlaceId, NodeIndex>,
+    by_name: HashMap<String, PlaceId>,
     /// The connected part of the (unblocked) graph each node is in.
     pub(crate) component: Vec<usize>,
     /// Per edge index: blocked for this run.
@@ -60,9 +60,9 @@ impl Planner {
     /// weight (given or computed) that is negative, NaN or infinite.
     pub fn new<P, S, E>(places: P, edges: E) -> Result<Self, PlanError>
     where
-        P: IntoIterator<Item = (u32, S, Option<Pose2>)>,
+        P: IntoIterator<Item = (PlaceId, S, Option<Pose2>)>,
         S: Into<String>,
-        E: IntoIterator<Item = (u32, u32, Option<f64>)>,
+        E: IntoIterator<Item = (PlaceId, PlaceId, Option<f64>)>,
     {
         let mut graph: UnGraph<Node, f64> = UnGraph::default();
         let mut index = HashMap::new();
@@ -164,18 +164,18 @@ impl Planner {
     }
 
     /// Whether a place is in the graph.
-    pub fn contains(&self, place: u32) -> bool {
+    pub fn contains(&self, place: PlaceId) -> bool {
         self.index.contains_key(&place)
     }
 
     /// The name of a place.
-    pub fn name(&self, place: u32) -> Option<&str> {
+    pub fn name(&self, place: PlaceId) -> Option<&str> {
         self.index.get(&place).map(|&n| self.graph[n].name.as_str())
     }
 
     /// The names of places (a route's, for printing); an error for a place
     /// that is not in the graph.
-    pub fn names(&self, places: &[u32]) -> Result<Vec<&str>, PlanError> {
+    pub fn names(&self, places: &[PlaceId]) -> Result<Vec<&str>, PlanError> {
         places
             .iter()
             .map(|&p| self.name(p).ok_or(PlanError::UnknownPlace(p)))
@@ -183,25 +183,38 @@ impl Planner {
     }
 
     /// The place with this name.
-    pub fn place_by_name(&self, name: &str) -> Option<u32> {
+    pub fn place_by_name(&self, name: &str) -> Option<PlaceId> {
         self.by_name.get(name).copied()
     }
 
     /// The place a person means: its name, or `#ID` for its id. A name wins
     /// over the `#ID` reading, so a place named `#4` is found by its name.
-    pub fn find(&self, place: &str) -> Result<u32, PlanError> {
+    pub fn find(&self, place: &str) -> Result<PlaceId, PlanError> {
         if let Some(id) = self.place_by_name(place) {
             return Ok(id);
         }
-        match place.strip_prefix('#').map(str::parse::<u32>) {
+        match place.strip_prefix('#').map(str::parse::<PlaceId>) {
             Some(Ok(id)) if self.contains(id) => Ok(id),
             Some(Ok(id)) => Err(PlanError::UnknownPlace(id)),
             _ => Err(PlanError::UnknownName(place.to_string())),
         }
     }
 
+    /// The places an edge joins to a place, ascending by id (blocked edges
+    /// included: they are blocked for a run, not gone); empty for a place
+    /// that is not in the graph.
+    pub fn neighbours(&self, place: PlaceId) -> Vec<PlaceId> {
+        let mut n: Vec<PlaceId> = self
+            .index
+            .get(&place)
+            .map(|&i| self.graph.neighbors(i).map(|j| self.graph[j].id).collect())
+            .unwrap_or_default();
+        n.sort_unstable();
+        n
+    }
+
     /// The weight of the edge between two places, in metres.
-    pub fn weight(&self, a: u32, b: u32) -> Option<f64> {
+    pub fn weight(&self, a: PlaceId, b: PlaceId) -> Option<f64> {
         self.edge(a, b).ok().map(|e| self.graph[e])
     }
 
@@ -209,7 +222,7 @@ impl Planner {
     /// now on avoid it (the navigation loop calls this when the leg between
     /// them failed). Blocking a blocked edge again is no error; an unknown
     /// place or a pair no edge joins is.
-    pub fn block(&mut self, a: u32, b: u32) -> Result<(), PlanError> {
+    pub fn block(&mut self, a: PlaceId, b: PlaceId) -> Result<(), PlanError> {
         let e = self.edge(a, b)?;
         if !self.blocked[e.index()] {
             self.blocked[e.index()] = true;
@@ -220,13 +233,13 @@ impl Planner {
 
     /// Whether the edge between two places is blocked (false where there is
     /// no such edge).
-    pub fn is_blocked(&self, a: u32, b: u32) -> bool {
+    pub fn is_blocked(&self, a: PlaceId, b: PlaceId) -> bool {
         self.edge(a, b).is_ok_and(|e| self.blocked[e.index()])
     }
 
     /// The blocked edges, each as `(lower id, higher id)`, ascending.
-    pub fn blocked(&self) -> Vec<(u32, u32)> {
-        let mut edges: Vec<(u32, u32)> = self
+    pub fn blocked(&self) -> Vec<(PlaceId, PlaceId)> {
+        let mut edges: Vec<(PlaceId, PlaceId)> = self
             .graph
             .raw_edges()
             .iter()
@@ -248,7 +261,7 @@ impl Planner {
     }
 
     /// The node of a place.
-    pub(crate) fn node(&self, place: u32) -> Result<NodeIndex, PlanError> {
+    pub(crate) fn node(&self, place: PlaceId) -> Result<NodeIndex, PlanError> {
         self.index
             .get(&place)
             .copied()
@@ -256,7 +269,7 @@ impl Planner {
     }
 
     /// The edge between two places.
-    fn edge(&self, a: u32, b: u32) -> Result<EdgeIndex, PlanError> {
+    fn edge(&self, a: PlaceId, b: PlaceId) -> Result<EdgeIndex, PlanError> {
         let (na, nb) = (self.node(a)?, self.node(b)?);
         self.graph
             .find_edge(na, nb)
@@ -277,12 +290,12 @@ mod tests {
         Planner::new(
             (0..n).map(|i| {
                 (
-                    i,
+                    PlaceId(i),
                     format!("{i}_0"),
                     Some(Pose2::new(f64::from(i) * 0.5, 0.0, 0.0)),
                 )
             }),
-            (1..n).map(|i| (i - 1, i, None)),
+            (1..n).map(|i| (PlaceId(i - 1), PlaceId(i), None)),
         )
         .unwrap()
     }
@@ -290,109 +303,169 @@ mod tests {
     #[test]
     fn weights_default_to_the_straight_line_else_one() {
         let p = line(3);
-        assert_eq!(p.weight(0, 1), Some(0.5));
-        assert_eq!(p.weight(2, 1), Some(0.5));
-        assert_eq!(p.weight(0, 2), None);
+        assert_eq!(p.weight(PlaceId(0), PlaceId(1)), Some(0.5));
+        assert_eq!(p.weight(PlaceId(2), PlaceId(1)), Some(0.5));
+        assert_eq!(p.weight(PlaceId(0), PlaceId(2)), None);
         assert!(p.astar_admissible());
 
         let p = Planner::new(
-            [(1, "a", Some(Pose2::new(0.0, 0.0, 0.0))), (2, "b", None)],
-            [(1, 2, None)],
+            [
+                (PlaceId(1), "a", Some(Pose2::new(0.0, 0.0, 0.0))),
+                (PlaceId(2), "b", None),
+            ],
+            [(PlaceId(1), PlaceId(2), None)],
         )
         .unwrap();
-        assert_eq!(p.weight(1, 2), Some(1.0));
+        assert_eq!(p.weight(PlaceId(1), PlaceId(2)), Some(1.0));
         assert!(!p.astar_admissible());
     }
 
     #[test]
     fn a_weight_below_the_straight_line_rules_out_astar() {
         let poses = [
-            (0, "a", Some(Pose2::new(0.0, 0.0, 0.0))),
-            (1, "b", Some(Pose2::new(3.0, 4.0, 0.0))),
+            (PlaceId(0), "a", Some(Pose2::new(0.0, 0.0, 0.0))),
+            (PlaceId(1), "b", Some(Pose2::new(3.0, 4.0, 0.0))),
         ];
-        assert!(Planner::new(poses, [(0, 1, Some(5.0))])
+        assert!(Planner::new(poses, [(PlaceId(0), PlaceId(1), Some(5.0))])
             .unwrap()
             .astar_admissible());
-        assert!(Planner::new(poses, [(0, 1, Some(7.5))])
+        assert!(Planner::new(poses, [(PlaceId(0), PlaceId(1), Some(7.5))])
             .unwrap()
             .astar_admissible());
-        assert!(!Planner::new(poses, [(0, 1, Some(4.9))])
+        assert!(!Planner::new(poses, [(PlaceId(0), PlaceId(1), Some(4.9))])
             .unwrap()
             .astar_admissible());
     }
 
     #[test]
     fn bad_lists_are_errors() {
-        let two = || [(0, "a", None), (1, "b", None)];
+        let two = || [(PlaceId(0), "a", None), (PlaceId(1), "b", None)];
         assert_eq!(
-            Planner::new([(0, "a", None), (0, "b", None)], []).unwrap_err(),
-            PlanError::DuplicatePlace(0)
+            Planner::new([(PlaceId(0), "a", None), (PlaceId(0), "b", None)], []).unwrap_err(),
+            PlanError::DuplicatePlace(PlaceId(0))
         );
         assert!(matches!(
-            Planner::new([(0, "a", None), (1, "a", None)], []).unwrap_err(),
+            Planner::new([(PlaceId(0), "a", None), (PlaceId(1), "a", None)], []).unwrap_err(),
             PlanError::DuplicateName {
-                first: 0,
-                second: 1,
+                first: PlaceId(0),
+                second: PlaceId(1),
                 ..
             }
         ));
         assert!(matches!(
-            Planner::new([(0, "a", Some(Pose2::new(f64::NAN, 0.0, 0.0)))], []).unwrap_err(),
-            PlanError::BadPose { place: 0, .. }
+            Planner::new(
+                [(PlaceId(0), "a", Some(Pose2::new(f64::NAN, 0.0, 0.0)))],
+                []
+            )
+            .unwrap_err(),
+            PlanError::BadPose {
+                place: PlaceId(0),
+                ..
+            }
         ));
         assert_eq!(
-            Planner::new(two(), [(0, 7, None)]).unwrap_err(),
+            Planner::new(two(), [(PlaceId(0), PlaceId(7), None)]).unwrap_err(),
             PlanError::EdgeToUnknownPlace {
-                a: 0,
-                b: 7,
-                unknown: 7
+                a: PlaceId(0),
+                b: PlaceId(7),
+                unknown: PlaceId(7)
             }
         );
         assert!(matches!(
-            Planner::new(two(), [(1, 1, None)]).unwrap_err(),
-            PlanError::SelfLoop { place: 1, .. }
+            Planner::new(two(), [(PlaceId(1), PlaceId(1), None)]).unwrap_err(),
+            PlanError::SelfLoop {
+                place: PlaceId(1),
+                ..
+            }
         ));
         assert_eq!(
-            Planner::new(two(), [(0, 1, None), (1, 0, Some(2.0))]).unwrap_err(),
-            PlanError::DuplicateEdge { a: 0, b: 1 }
+            Planner::new(
+                two(),
+                [
+                    (PlaceId(0), PlaceId(1), None),
+                    (PlaceId(1), PlaceId(0), Some(2.0))
+                ]
+            )
+            .unwrap_err(),
+            PlanError::DuplicateEdge {
+                a: PlaceId(0),
+                b: PlaceId(1)
+            }
         );
         for w in [-0.1, f64::NAN, f64::INFINITY] {
-            let e = Planner::new(two(), [(0, 1, Some(w))]).unwrap_err();
-            assert!(matches!(e, PlanError::BadWeight { a: 0, b: 1, .. }), "{w}");
+            let e = Planner::new(two(), [(PlaceId(0), PlaceId(1), Some(w))]).unwrap_err();
+            assert!(
+                matches!(
+                    e,
+                    PlanError::BadWeight {
+                        a: PlaceId(0),
+                        b: PlaceId(1),
+                        ..
+                    }
+                ),
+                "{w}"
+            );
             assert_eq!(e.to_string().lines().count(), 1);
         }
-        assert!(Planner::new(two(), [(0, 1, Some(0.0))]).is_ok());
+        assert!(Planner::new(two(), [(PlaceId(0), PlaceId(1), Some(0.0))]).is_ok());
     }
 
     #[test]
     fn places_are_found_by_name_or_hash_id() {
-        let p = Planner::new([(4, "#9", None), (9, "hall", None)], []).unwrap();
-        assert_eq!(p.place_by_name("hall"), Some(9));
+        let p = Planner::new([(PlaceId(4), "#9", None), (PlaceId(9), "hall", None)], []).unwrap();
+        assert_eq!(p.place_by_name("hall"), Some(PlaceId(9)));
         assert_eq!(p.place_by_name("kitchen"), None);
-        assert_eq!(p.find("hall"), Ok(9));
-        assert_eq!(p.find("#4"), Ok(4));
-        assert_eq!(p.find("#9"), Ok(4), "a name wins over #ID");
-        assert_eq!(p.find("#5"), Err(PlanError::UnknownPlace(5)));
+        assert_eq!(p.find("hall"), Ok(PlaceId(9)));
+        assert_eq!(p.find("#4"), Ok(PlaceId(4)));
+        assert_eq!(p.find("#9"), Ok(PlaceId(4)), "a name wins over #ID");
+        assert_eq!(p.find("#5"), Err(PlanError::UnknownPlace(PlaceId(5))));
         assert_eq!(p.find("#x"), Err(PlanError::UnknownName("#x".into())));
-        assert_eq!(p.names(&[9, 4]), Ok(vec!["hall", "#9"]));
-        assert_eq!(p.names(&[9, 5]), Err(PlanError::UnknownPlace(5)));
+        assert_eq!(p.names(&[PlaceId(9), PlaceId(4)]), Ok(vec!["hall", "#9"]));
+        assert_eq!(
+            p.names(&[PlaceId(9), PlaceId(5)]),
+            Err(PlanError::UnknownPlace(PlaceId(5)))
+        );
         assert_eq!((p.len(), p.edge_count(), p.is_empty()), (2, 0, false));
+    }
+
+    #[test]
+    fn neighbours_are_the_places_an_edge_joins() {
+        let mut p = line(4);
+        assert_eq!(p.neighbours(PlaceId(1)), [PlaceId(0), PlaceId(2)]);
+        assert_eq!(p.neighbours(PlaceId(3)), [PlaceId(2)]);
+        p.block(PlaceId(1), PlaceId(2)).unwrap();
+        assert_eq!(p.neighbours(PlaceId(2)), [PlaceId(1), PlaceId(3)]);
+        assert!(p.neighbours(PlaceId(9)).is_empty());
     }
 
     #[test]
     fn blocking_is_per_edge_and_checked() {
         let mut p = line(4);
-        p.block(2, 1).unwrap();
-        p.block(1, 2).unwrap();
-        p.block(3, 2).unwrap();
-        assert!(p.is_blocked(1, 2) && !p.is_blocked(0, 1) && !p.is_blocked(0, 3));
-        assert_eq!(p.blocked(), vec![(1, 2), (2, 3)]);
+        p.block(PlaceId(2), PlaceId(1)).unwrap();
+        p.block(PlaceId(1), PlaceId(2)).unwrap();
+        p.block(PlaceId(3), PlaceId(2)).unwrap();
+        assert!(
+            p.is_blocked(PlaceId(1), PlaceId(2))
+                && !p.is_blocked(PlaceId(0), PlaceId(1))
+                && !p.is_blocked(PlaceId(0), PlaceId(3))
+        );
+        assert_eq!(
+            p.blocked(),
+            vec![(PlaceId(1), PlaceId(2)), (PlaceId(2), PlaceId(3))]
+        );
         assert_eq!(p.blocked_count, 2);
         assert!(matches!(
-            p.block(0, 2),
-            Err(PlanError::UnknownEdge { a: 0, b: 2, .. })
+            p.block(PlaceId(0), PlaceId(2)),
+            Err(PlanError::UnknownEdge {
+                a: PlaceId(0),
+                b: PlaceId(2),
+                ..
+            })
         ));
-        assert_eq!(p.block(0, 8), Err(PlanError::UnknownPlace(8)));
+        assert_eq!(
+            p.block(PlaceId(0), PlaceId(8)),
+            Err(PlanError::UnknownPlace(PlaceId(8)))
+        );
         p.unblock_all();
         assert!(p.blocked().is_empty() && p.blocked_count == 0);
     }

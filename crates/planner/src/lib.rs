@@ -9,15 +9,15 @@
 //! ([`Planner::replan`]).
 //!
 //! ```
-//! use cataglyph_core::Pose2;
+//! use cataglyph_core::{PlaceId, Pose2};
 //! use cataglyph_planner::Planner;
 //!
 //! // A 3 x 2 grid of places 0.5 m apart, named by column and row.
 //! let places = (0..6u32).map(|i| {
 //!     let (x, y) = (i % 3, i / 3);
-//!     (i, format!("{x}_{y}"), Some(Pose2::new(f64::from(x) * 0.5, f64::from(y) * 0.5, 0.0)))
+//!     (PlaceId(i), format!("{x}_{y}"), Some(Pose2::new(f64::from(x) * 0.5, f64::from(y) * 0.5, 0.0)))
 //! });
-//! let edges = [(0, 1), (1, 2), (3, 4), (4, 5), (0, 3), (1, 4), (2, 5)].map(|(a, b)| (a, b, None));
+//! let edges = [(0, 1), (1, 2), (3, 4), (4, 5), (0, 3), (1, 4), (2, 5)].map(|(a, b)| (PlaceId(a), PlaceId(b), None));
 //! let mut planner = Planner::new(places, edges).unwrap();
 //!
 //! let from = planner.place_by_name("0_0").unwrap();
@@ -27,7 +27,7 @@
 //! assert!((route.length - 1.5).abs() < 1e-12);
 //!
 //! // The leg 1_0 -> 2_0 failed: go round.
-//! let route = planner.replan(1, 2, to).unwrap();
+//! let route = planner.replan(PlaceId(1), PlaceId(2), to).unwrap();
 //! assert_eq!(planner.names(&route.places).unwrap(), ["1_0", "1_1", "2_1"]);
 //! ```
 #![deny(missing_docs)]

@@ -11,6 +11,7 @@
 use std::cmp::Ordering;
 use std::collections::BinaryHeap;
 
+use cataglyph_core::PlaceId;
 use petgraph::graph::NodeIndex;
 use petgraph::visit::EdgeRef;
 use serde::{Deserialize, Serialize};
@@ -43,14 +44,14 @@ pub enum Algorithm {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Route {
     /// Place ids, start first, goal last; one place when start is the goal.
-    pub places: Vec<u32>,
+    pub places: Vec<PlaceId>,
     /// Length, metres (0 for a route of one place).
     pub length: f64,
 }
 
 impl Route {
     /// The legs of the route, `(from, to)` in order: what the robot homes along.
-    pub fn legs(&self) -> impl Iterator<Item = (u32, u32)> + '_ {
+    pub fn legs(&self) -> impl Iterator<Item = (PlaceId, PlaceId)> + '_ {
         self.places.windows(2).map(|w| (w[0], w[1]))
     }
 }
@@ -95,7 +96,7 @@ impl Planner {
     /// Among routes of equal length the one whose sequence of ids is least
     /// wins (at each fork, the lowest id). Errors: an unknown start or goal,
     /// a goal in another part of the graph, a goal only blocked edges lead to.
-    pub fn plan(&self, start: u32, goal: u32) -> Result<Route, PlanError> {
+    pub fn plan(&self, start: PlaceId, goal: PlaceId) -> Result<Route, PlanError> {
         self.plan_with(start, goal, Algorithm::AStar)
     }
 
@@ -104,8 +105,8 @@ impl Planner {
     /// admissible.
     pub fn plan_with(
         &self,
-        start: u32,
-        goal: u32,
+        start: PlaceId,
+        goal: PlaceId,
         algorithm: Algorithm,
     ) -> Result<Route, PlanError> {
         let (s, g) = (self.node(start)?, self.node(goal)?);
@@ -146,9 +147,9 @@ impl Planner {
     /// [`block`](Planner::block) and [`plan`](Planner::plan) instead.
     pub fn replan(
         &mut self,
-        current: u32,
-        failed_next: u32,
-        goal: u32,
+        current: PlaceId,
+        failed_next: PlaceId,
+        goal: PlaceId,
     ) -> Result<Route, PlanError> {
         self.block(current, failed_next)?;
         self.plan(current, goal)
@@ -221,7 +222,7 @@ impl Planner {
         let mut u = start.index();
         visited[u] = true;
         while u != goal.index() {
-            let mut next: Vec<(u32, usize, f64)> = self
+            let mut next: Vec<(PlaceId, usize, f64)> = self
                 .tight(d, u, tol)
                 .filter(|&(v, _)| !visited[v])
                 .map(|(v, w)| (self.graph[NodeIndex::new(v)].id, v, w))
@@ -331,16 +332,19 @@ mod tests {
     fn square(diagonal: f64) -> Planner {
         let corners = [(0.0, 0.0), (1.0, 0.0), (1.0, 1.0), (0.0, 1.0)];
         Planner::new(
-            corners
-                .iter()
-                .enumerate()
-                .map(|(i, &(x, y))| (i as u32, format!("c{i}"), Some(Pose2::new(x, y, 0.0)))),
+            corners.iter().enumerate().map(|(i, &(x, y))| {
+                (
+                    PlaceId(i as u32),
+                    format!("c{i}"),
+                    Some(Pose2::new(x, y, 0.0)),
+                )
+            }),
             [
-                (0, 1, None),
-                (1, 2, None),
-                (2, 3, None),
-                (3, 0, None),
-                (0, 2, Some(diagonal)),
+                (PlaceId(0), PlaceId(1), None),
+                (PlaceId(1), PlaceId(2), None),
+                (PlaceId(2), PlaceId(3), None),
+                (PlaceId(3), PlaceId(0), None),
+                (PlaceId(0), PlaceId(2), Some(diagonal)),
             ],
         )
         .unwrap()
@@ -350,11 +354,15 @@ mod tests {
     fn a_short_cut_is_taken_and_a_long_one_is_not() {
         let p = square(1.5);
         assert!(p.astar_admissible());
-        let r = p.plan(0, 2).unwrap();
-        assert_eq!(r.places, vec![0, 2]);
+        let r = p.plan(PlaceId(0), PlaceId(2)).unwrap();
+        assert_eq!(r.places, ids(&[0, 2]));
         assert!((r.length - 1.5).abs() < 1e-12);
-        let r = square(2.5).plan(0, 2).unwrap();
-        assert_eq!(r.places, vec![0, 1, 2], "the lower of two equal corners");
+        let r = square(2.5).plan(PlaceId(0), PlaceId(2)).unwrap();
+        assert_eq!(
+            r.places,
+            vec![PlaceId(0), PlaceId(1), PlaceId(2)],
+            "the lower of two equal corners"
+        );
         assert!((r.length - 2.0).abs() < 1e-12);
     }
 
@@ -365,62 +373,74 @@ mod tests {
         let p = square(0.1);
         assert!(!p.astar_admissible());
         for a in [Algorithm::Dijkstra, Algorithm::AStar] {
-            assert_eq!(p.plan_with(0, 2, a).unwrap().places, vec![0, 2]);
+            assert_eq!(
+                p.plan_with(PlaceId(0), PlaceId(2), a).unwrap().places,
+                vec![PlaceId(0), PlaceId(2)]
+            );
         }
     }
 
-    #[test]
-    fn zero_length_edges_do_not_trap_the_walk() {
-        // 0, 1 and 2 are one spot (zero-length edges among them), 1 and 2 each
-        // 1 m from 3: the least ids route to 3 goes through all of them, once.
-        let p = Planner::new(
-            (0..4).map(|i| (i, format!("p{i}"), None)),
-            [
-                (0, 1, Some(0.0)),
-                (1, 2, Some(0.0)),
-                (0, 2, Some(0.0)),
-                (1, 3, Some(1.0)),
-                (2, 3, Some(1.0)),
-            ],
+    /// Place ids from numbers.
+    fn ids(v: &[u32]) -> Vec<PlaceId> {
+        v.iter().copied().map(PlaceId).collect()
+    }
+
+    /// Places 0..n without poses, named `p{i}`, joined by weighted edges.
+    fn unposed(n: u32, (pairs, weights): Edges) -> Planner {
+        Planner::new(
+            (0..n).map(|i| (PlaceId(i), format!("p{i}"), None)),
+            pairs
+                .iter()
+                .zip(weights)
+                .map(|(&(a, b), &w)| (PlaceId(a), PlaceId(b), Some(w))),
         )
-        .unwrap();
-        let r = p.plan(0, 3).unwrap();
-        assert_eq!(r.places, vec![0, 1, 2, 3]);
-        assert_eq!(r.length, 1.0);
-        let r = p.plan(2, 0).unwrap();
-        assert_eq!(r.places, vec![2, 0]);
-        assert_eq!(r.length, 0.0);
+        .unwrap()
     }
 
     #[test]
-    fn a_fork_that_cannot_reach_the_goal_is_skipped() {
-        // From 0 to 4 over zero-length edges: the lowest tight neighbour, 1, is
-        // a dead end once 0 is visited (its only way on is back through 0).
-        let p = Planner::new(
-            (0..5).map(|i| (i, format!("p{i}"), None)),
-            [
-                (0, 1, Some(0.0)),
-                (0, 2, Some(0.0)),
-                (2, 3, Some(0.0)),
-                (3, 4, Some(1.0)),
-                (1, 4, Some(1.5)),
-            ],
-        )
-        .unwrap();
-        let r = p.plan(0, 4).unwrap();
-        assert_eq!(r.places, vec![0, 2, 3, 4]);
-        assert_eq!(r.length, 1.0);
+    fn zero_length_edges_neither_trap_the_walk_nor_strand_it() {
+        // (places, edges, from, to, route, length)
+        let cases: [(u32, Edges, u32, u32, &[u32], f64); 3] = [
+            // 0, 1 and 2 are one spot (zero-length edges among them), 1 and 2
+            // each 1 m from 3: the least ids route to 3 goes through all of
+            // them, once; and back from 2 to 0 costs nothing.
+            (4, ZERO_SPOT, 0, 3, &[0, 1, 2, 3], 1.0),
+            (4, ZERO_SPOT, 2, 0, &[2, 0], 0.0),
+            // From 0 to 4 over zero-length edges: the lowest tight neighbour,
+            // 1, is a dead end once 0 is visited (its only way on is back
+            // through 0), so the fork is skipped.
+            (5, FORK, 0, 4, &[0, 2, 3, 4], 1.0),
+        ];
+        for (n, edges, from, to, route, length) in cases {
+            let r = unposed(n, edges).plan(PlaceId(from), PlaceId(to)).unwrap();
+            assert_eq!(r.places, ids(route), "{from} -> {to}");
+            assert_eq!(r.length, length, "{from} -> {to}");
+        }
     }
+
+    /// Edges as pairs of places and their weights.
+    type Edges = (&'static [(u32, u32)], &'static [f64]);
+    const ZERO_SPOT: Edges = (
+        &[(0, 1), (1, 2), (0, 2), (1, 3), (2, 3)],
+        &[0.0, 0.0, 0.0, 1.0, 1.0],
+    );
+    const FORK: Edges = (
+        &[(0, 1), (0, 2), (2, 3), (3, 4), (1, 4)],
+        &[0.0, 0.0, 0.0, 1.0, 1.5],
+    );
 
     #[test]
     fn legs_pair_consecutive_places() {
         let r = Route {
-            places: vec![4, 2, 9],
+            places: vec![PlaceId(4), PlaceId(2), PlaceId(9)],
             length: 2.0,
         };
-        assert_eq!(r.legs().collect::<Vec<_>>(), vec![(4, 2), (2, 9)]);
+        assert_eq!(
+            r.legs().collect::<Vec<_>>(),
+            vec![(PlaceId(4), PlaceId(2)), (PlaceId(2), PlaceId(9))]
+        );
         let one = Route {
-            places: vec![4],
+            places: vec![PlaceId(4)],
             length: 0.0,
         };
         assert_eq!(one.legs().count(), 0);

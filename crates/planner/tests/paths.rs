@@ -2,24 +2,24 @@
 //! lengths against the grid's geometry and against petgraph's Dijkstra,
 //! Dijkstra against A*, ties, one-place routes, unknown and unreachable goals.
 
-use cataglyph_core::Pose2;
+use cataglyph_core::{PlaceId, Pose2};
 use cataglyph_planner::{Algorithm, PlanError, Planner};
 use petgraph::graph::UnGraph;
 
 /// Places as the planner takes them: id, name, pose.
-type Places = Vec<(u32, String, Option<Pose2>)>;
+type Places = Vec<(PlaceId, String, Option<Pose2>)>;
 /// Edges as the planner takes them: the two places, the weight if given.
-type Edges = Vec<(u32, u32, Option<f64>)>;
+type Edges = Vec<(PlaceId, PlaceId, Option<f64>)>;
 
 /// A `w` x `h` grid of places `spacing` apart, id `y * w + x`, named `x_y`;
 /// four neighbours, and the diagonals too when `diagonals`.
 fn grid(w: u32, h: u32, spacing: f64, diagonals: bool) -> (Places, Edges) {
-    let id = |x: u32, y: u32| y * w + x;
+    let id = |x: u32, y: u32| PlaceId(y * w + x);
     let places = (0..w * h)
         .map(|i| {
             let (x, y) = (i % w, i / w);
             let pose = Pose2::new(f64::from(x) * spacing, f64::from(y) * spacing, 0.0);
-            (i, format!("{x}_{y}"), Some(pose))
+            (PlaceId(i), format!("{x}_{y}"), Some(pose))
         })
         .collect();
     let mut edges = Vec::new();
@@ -83,39 +83,49 @@ fn dijkstra_and_astar_agree_with_petgraph_on_every_pair() {
     let mut reference: UnGraph<(), f64> = UnGraph::default();
     let nodes: Vec<_> = places.iter().map(|_| reference.add_node(())).collect();
     for &(a, b, _) in &edges {
-        let d = places[a as usize]
-            .2
-            .unwrap()
-            .distance_to(&places[b as usize].2.unwrap());
-        reference.add_edge(nodes[a as usize], nodes[b as usize], d);
+        let (a, b) = (a.0 as usize, b.0 as usize);
+        let d = places[a].2.unwrap().distance_to(&places[b].2.unwrap());
+        reference.add_edge(nodes[a], nodes[b], d);
     }
     for from in 0..w * h {
         let lengths =
             petgraph::algo::dijkstra(&reference, nodes[from as usize], None, |e| *e.weight());
         for to in 0..w * h {
-            let d = p.plan_with(from, to, Algorithm::Dijkstra).unwrap();
-            let a = p.plan_with(from, to, Algorithm::AStar).unwrap();
+            let d = p
+                .plan_with(PlaceId(from), PlaceId(to), Algorithm::Dijkstra)
+                .unwrap();
+            let a = p
+                .plan_with(PlaceId(from), PlaceId(to), Algorithm::AStar)
+                .unwrap();
             assert_eq!(d, a, "{from} -> {to}");
             assert!(
                 (d.length - lengths[&nodes[to as usize]]).abs() < 1e-9,
                 "{from} -> {to}"
             );
-            assert_eq!((d.places[0], *d.places.last().unwrap()), (from, to));
+            assert_eq!(
+                (d.places[0], *d.places.last().unwrap()),
+                (PlaceId(from), PlaceId(to))
+            );
             let sum: f64 = d.legs().map(|(x, y)| p.weight(x, y).unwrap()).sum();
             assert!((sum - d.length).abs() < 1e-12);
         }
     }
     // The diagonal is the short cut: corner to corner of a 6 x 5 grid is four
     // diagonals and one straight step.
-    let r = p.plan(0, w * h - 1).unwrap();
+    let r = p.plan(PlaceId(0), PlaceId(w * h - 1)).unwrap();
     assert!((r.length - (4.0 * 0.5 * 2f64.sqrt() + 0.5)).abs() < 1e-12);
 }
 
 #[test]
 fn ties_go_to_the_lowest_ids_whatever_the_input_order() {
     // A diamond 7 - {2, 5} - 9 of equal sides, listed in two orders.
-    let places = [(9, "top"), (5, "left"), (7, "bottom"), (2, "right")];
-    let edges = [(7, 5), (5, 9), (7, 2), (2, 9)];
+    let places = [
+        (PlaceId(9), "top"),
+        (PlaceId(5), "left"),
+        (PlaceId(7), "bottom"),
+        (PlaceId(2), "right"),
+    ];
+    let edges = [(7, 5), (5, 9), (7, 2), (2, 9)].map(|(a, b)| (PlaceId(a), PlaceId(b)));
     let forward = Planner::new(
         places.map(|(i, n)| (i, n, None)),
         edges.map(|(a, b)| (a, b, Some(1.0))),
@@ -131,9 +141,18 @@ fn ties_go_to_the_lowest_ids_whatever_the_input_order() {
     )
     .unwrap();
     for p in [&forward, &backward] {
-        assert_eq!(p.plan(7, 9).unwrap().places, vec![7, 2, 9]);
-        assert_eq!(p.plan(9, 7).unwrap().places, vec![9, 2, 7]);
-        assert_eq!(p.plan(5, 2).unwrap().places, vec![5, 7, 2]);
+        assert_eq!(
+            p.plan(PlaceId(7), PlaceId(9)).unwrap().places,
+            vec![PlaceId(7), PlaceId(2), PlaceId(9)]
+        );
+        assert_eq!(
+            p.plan(PlaceId(9), PlaceId(7)).unwrap().places,
+            vec![PlaceId(9), PlaceId(2), PlaceId(7)]
+        );
+        assert_eq!(
+            p.plan(PlaceId(5), PlaceId(2)).unwrap().places,
+            vec![PlaceId(5), PlaceId(7), PlaceId(2)]
+        );
     }
 }
 
@@ -141,22 +160,34 @@ fn ties_go_to_the_lowest_ids_whatever_the_input_order() {
 fn start_and_goal_alike_is_a_route_of_one_place() {
     let p = planner(3, 3, 0.5, false);
     for algorithm in [Algorithm::Dijkstra, Algorithm::AStar] {
-        let r = p.plan_with(4, 4, algorithm).unwrap();
-        assert_eq!(r.places, vec![4]);
+        let r = p.plan_with(PlaceId(4), PlaceId(4), algorithm).unwrap();
+        assert_eq!(r.places, vec![PlaceId(4)]);
         assert_eq!(r.length, 0.0);
         assert_eq!(r.legs().count(), 0);
     }
     // Even a place without edges.
-    let lonely = Planner::new([(3, "alone", None)], []).unwrap();
-    assert_eq!(lonely.plan(3, 3).unwrap().places, vec![3]);
+    let lonely = Planner::new([(PlaceId(3), "alone", None)], []).unwrap();
+    assert_eq!(
+        lonely.plan(PlaceId(3), PlaceId(3)).unwrap().places,
+        vec![PlaceId(3)]
+    );
 }
 
 #[test]
 fn unknown_places_are_errors() {
     let p = planner(3, 3, 0.5, false);
-    assert_eq!(p.plan(0, 99), Err(PlanError::UnknownPlace(99)));
-    assert_eq!(p.plan(42, 0), Err(PlanError::UnknownPlace(42)));
-    assert_eq!(p.plan(42, 42), Err(PlanError::UnknownPlace(42)));
+    assert_eq!(
+        p.plan(PlaceId(0), PlaceId(99)),
+        Err(PlanError::UnknownPlace(PlaceId(99)))
+    );
+    assert_eq!(
+        p.plan(PlaceId(42), PlaceId(0)),
+        Err(PlanError::UnknownPlace(PlaceId(42)))
+    );
+    assert_eq!(
+        p.plan(PlaceId(42), PlaceId(42)),
+        Err(PlanError::UnknownPlace(PlaceId(42)))
+    );
     assert_eq!(p.find("9_9"), Err(PlanError::UnknownName("9_9".into())));
     assert_eq!(
         p.find("#12").unwrap_err().to_string(),
@@ -169,27 +200,27 @@ fn a_goal_in_another_part_of_the_graph_is_unreachable() {
     // Two 2 x 2 grids side by side, not joined; the second lacks poses, so
     // only Dijkstra can run.
     let (mut places, mut edges) = grid(2, 2, 0.5, false);
-    places.extend((10..14).map(|i| (i, format!("b{i}"), None)));
+    places.extend((10..14).map(|i| (PlaceId(i), format!("b{i}"), None)));
     edges.extend([
-        (10, 11, None),
-        (11, 13, None),
-        (13, 12, None),
-        (12, 10, None),
+        (PlaceId(10), PlaceId(11), None),
+        (PlaceId(11), PlaceId(13), None),
+        (PlaceId(13), PlaceId(12), None),
+        (PlaceId(12), PlaceId(10), None),
     ]);
     let p = Planner::new(places, edges).unwrap();
     assert!(!p.astar_admissible());
     assert_eq!(
-        p.plan(10, 13).unwrap().length,
+        p.plan(PlaceId(10), PlaceId(13)).unwrap().length,
         2.0,
         "unit weights without poses"
     );
-    let e = p.plan(3, 13).unwrap_err();
+    let e = p.plan(PlaceId(3), PlaceId(13)).unwrap_err();
     assert!(
         matches!(
             e,
             PlanError::Unreachable {
-                from: 3,
-                to: 13,
+                from: PlaceId(3),
+                to: PlaceId(13),
                 ..
             }
         ),

@@ -6,7 +6,7 @@
 //! Seeded: proptest draws a seed (from a fixed seed of its own) and ChaCha8
 //! builds the graph from it, so a failure names the seed that rebuilds it.
 
-use cataglyph_core::Pose2;
+use cataglyph_core::{PlaceId, Pose2};
 use cataglyph_planner::{Algorithm, PlanError, Planner, Route};
 use proptest::prelude::*;
 use proptest::test_runner::RngSeed;
@@ -15,16 +15,18 @@ use rand_chacha::ChaCha8Rng;
 
 /// A random graph as lists, and a random set of edges to block.
 struct Case {
-    places: Vec<(u32, String, Option<Pose2>)>,
-    edges: Vec<(u32, u32, Option<f64>)>,
-    blocked: Vec<(u32, u32)>,
+    places: Vec<(PlaceId, String, Option<Pose2>)>,
+    edges: Vec<(PlaceId, PlaceId, Option<f64>)>,
+    blocked: Vec<(PlaceId, PlaceId)>,
 }
 
 fn case(seed: u64) -> Case {
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     let n = rng.gen_range(1..=7u32);
     // Ids neither dense nor in order.
-    let mut ids: Vec<u32> = (0..n).map(|i| i * 3 + rng.gen_range(0..3)).collect();
+    let mut ids: Vec<PlaceId> = (0..n)
+        .map(|i| PlaceId(i * 3 + rng.gen_range(0..3)))
+        .collect();
     for i in (1..ids.len()).rev() {
         ids.swap(i, rng.gen_range(0..=i));
     }
@@ -78,14 +80,14 @@ fn case(seed: u64) -> Case {
 
 /// The least-ids shortest simple path from `from` to `to` over the edges not
 /// blocked, by enumeration; `None` where there is no path.
-fn brute_force(p: &Planner, c: &Case, from: u32, to: u32) -> Option<Route> {
+fn brute_force(p: &Planner, c: &Case, from: PlaceId, to: PlaceId) -> Option<Route> {
     fn extend(
         p: &Planner,
         c: &Case,
-        to: u32,
-        path: &mut Vec<u32>,
+        to: PlaceId,
+        path: &mut Vec<PlaceId>,
         length: f64,
-        all: &mut Vec<(Vec<u32>, f64)>,
+        all: &mut Vec<(Vec<PlaceId>, f64)>,
     ) {
         let u = *path.last().unwrap();
         if u == to {

@@ -25,7 +25,7 @@
 use std::f64::consts::FRAC_PI_2;
 
 use cataglyph_core::angle::{angular_difference, wrap_pi};
-use cataglyph_core::Bearing;
+use cataglyph_core::{Bearing, PlaceId};
 use cataglyph_homing::{ElevationBand, Snapshot, StepKind};
 use cataglyph_robot_api::{Compass, MobileBase};
 use rand::SeedableRng;
@@ -71,7 +71,7 @@ enum LegEnd {
     /// Arrived and confirmed (or confirmation off).
     Arrived,
     /// Arrived where another place matched better.
-    Elsewhere(u32),
+    Elsewhere(PlaceId),
     /// No arrival, or no match at arrival: localise again.
     Failed,
 }
@@ -114,7 +114,7 @@ impl<'m> Navigator<'m> {
     pub async fn navigate<'r>(
         &self,
         robot: Robot<'_>,
-        goal: u32,
+        goal: PlaceId,
         observer: Option<Observer<'r>>,
     ) -> Result<NavReport, NavFailure> {
         let mut run = Run {
@@ -150,7 +150,7 @@ impl<'m> Navigator<'m> {
         }
     }
 
-    fn name(&self, id: u32) -> String {
+    fn name(&self, id: PlaceId) -> String {
         self.map
             .place(id)
             .map_or_else(|| format!("#{id}"), |p| p.name.clone())
@@ -163,12 +163,12 @@ impl<'m> Navigator<'m> {
         Ok(())
     }
 
-    async fn run(&self, run: &mut Run<'_, '_>, goal: u32) -> Result<(), NavError> {
+    async fn run(&self, run: &mut Run<'_, '_>, goal: PlaceId) -> Result<(), NavError> {
         if self.map.place(goal).is_none() {
             return Err(MapProblem::NoPlaceId(goal).into());
         }
         let mut planner = self.map.planner().clone();
-        let mut at: Option<u32> = None;
+        let mut at: Option<PlaceId> = None;
         let mut localisations = 0u32;
         loop {
             self.check_time(run)?;
@@ -218,7 +218,7 @@ impl<'m> Navigator<'m> {
         }
     }
 
-    fn arrival(&self, place: u32, goal: u32) -> Arrival {
+    fn arrival(&self, place: PlaceId, goal: PlaceId) -> Arrival {
         if place == goal {
             Arrival {
                 step: self.config.arrival_step,
@@ -235,7 +235,11 @@ impl<'m> Navigator<'m> {
     /// Global localisation; then, unless the robot clearly stands at the best
     /// place, a homing leg there with its check. The place the robot is at,
     /// or `None` when the check failed (localise again).
-    async fn localise(&self, run: &mut Run<'_, '_>, goal: u32) -> Result<Option<u32>, NavError> {
+    async fn localise(
+        &self,
+        run: &mut Run<'_, '_>,
+        goal: PlaceId,
+    ) -> Result<Option<PlaceId>, NavError> {
         let obs = run.robot.panorama.acquire(true).await?;
         let loc = self.map.recognizer().localize(&obs.features)?;
         let Some(best) = loc.best() else {
@@ -270,8 +274,8 @@ impl<'m> Navigator<'m> {
     async fn leg(
         &self,
         run: &mut Run<'_, '_>,
-        from: Option<u32>,
-        to: u32,
+        from: Option<PlaceId>,
+        to: PlaceId,
         arrival: Arrival,
     ) -> Result<LegEnd, NavError> {
         let leg = run.report.legs.len();
@@ -397,7 +401,7 @@ impl<'m> Navigator<'m> {
     async fn confirm(
         &self,
         run: &mut Run<'_, '_>,
-        to: u32,
+        to: PlaceId,
         taken: Option<Observation>,
     ) -> Result<(LegEnd, bool, Option<String>), NavError> {
         let obs = match taken {
@@ -405,7 +409,7 @@ impl<'m> Navigator<'m> {
             None => run.robot.panorama.acquire(true).await?,
         };
         let mut candidates = vec![to];
-        candidates.extend_from_slice(self.map.neighbours(to));
+        candidates.extend(self.map.neighbours(to));
         let loc = self
             .map
             .recognizer()

@@ -5,7 +5,7 @@
 //! step, arrival by step length, events) does not change.
 
 use cataglyph_core::angle::wrap_pi;
-use cataglyph_core::Feature;
+use cataglyph_core::{Feature, PlaceId};
 use cataglyph_homing::{HomingController, HomingFailure, Snapshot, StepKind};
 use rand_chacha::ChaCha8Rng;
 
@@ -108,7 +108,7 @@ impl StepSource for AlvStep {
 /// parallax). A step without a verified match is the ALV's.
 pub(super) struct EssentialStep<'m> {
     map: &'m NavMap,
-    to: u32,
+    to: PlaceId,
     arrival_parallax: f64,
     fallback: AlvStep,
 }
@@ -116,7 +116,7 @@ pub(super) struct EssentialStep<'m> {
 impl<'m> EssentialStep<'m> {
     /// Homing to the place `to` of `map`, arrived below `arrival_parallax`
     /// radians; `fallback` when nothing verifies.
-    pub fn new(map: &'m NavMap, to: u32, arrival_parallax: f64, fallback: AlvStep) -> Self {
+    pub fn new(map: &'m NavMap, to: PlaceId, arrival_parallax: f64, fallback: AlvStep) -> Self {
         Self {
             map,
             to,
@@ -172,7 +172,7 @@ impl<'m> Signal<'m> {
     pub fn for_leg(
         signal: HomingSignal,
         map: &'m NavMap,
-        to: u32,
+        to: PlaceId,
         place: &str,
         home: Snapshot,
         arrival_parallax: f64,

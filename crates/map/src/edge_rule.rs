@@ -1,60 +1,12 @@
-//! The place graph: places are nodes, edges join places the robot can home
-//! between. The planner walks it; the map stores it.
+//! The edge rules of `map build`: which places with poses the place graph
+//! joins. The graph itself, walked by the planner, is
+//! `cataglyph_planner::Planner`; the map only stores its edges.
 
-use std::collections::HashMap;
 use std::str::FromStr;
 
-use cataglyph_core::Pose2;
-use petgraph::graph::{NodeIndex, UnGraph};
+use cataglyph_core::{PlaceId, Pose2};
 
-use crate::{Edge, Map, MapError};
-
-/// The place graph of a map: node weights are place ids, edge weights the
-/// stored edge weights (1 where none was stored).
-#[derive(Debug, Clone)]
-pub struct PlaceGraph {
-    graph: UnGraph<u32, f64>,
-    nodes: HashMap<u32, NodeIndex>,
-}
-
-impl PlaceGraph {
-    /// The graph of a map.
-    pub fn of(map: &Map) -> Self {
-        let mut graph = UnGraph::with_capacity(map.places().len(), map.edges().len());
-        let nodes: HashMap<u32, NodeIndex> = map
-            .places()
-            .iter()
-            .map(|p| (p.id, graph.add_node(p.id)))
-            .collect();
-        for e in map.edges() {
-            // A loaded map's edges join loaded places (checked on open).
-            if let (Some(&a), Some(&b)) = (nodes.get(&e.a), nodes.get(&e.b)) {
-                graph.add_edge(a, b, e.weight.unwrap_or(1.0));
-            }
-        }
-        Self { graph, nodes }
-    }
-
-    /// The petgraph graph.
-    pub fn graph(&self) -> &UnGraph<u32, f64> {
-        &self.graph
-    }
-
-    /// The node of a place.
-    pub fn node(&self, place: u32) -> Option<NodeIndex> {
-        self.nodes.get(&place).copied()
-    }
-
-    /// The places joined to a place, ascending.
-    pub fn neighbours(&self, place: u32) -> Vec<u32> {
-        let mut n: Vec<u32> = self
-            .node(place)
-            .map(|i| self.graph.neighbors(i).map(|j| self.graph[j]).collect())
-            .unwrap_or_default();
-        n.sort_unstable();
-        n
-    }
-}
+use crate::{Edge, MapError};
 
 /// How `map build` joins places that have poses.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -100,7 +52,7 @@ impl FromStr for EdgeRule {
 impl EdgeRule {
     /// The edges among places with poses, weighted by distance (metres),
     /// sorted, each once with `a < b`. Places at one position are not joined.
-    pub fn edges(&self, places: &[(u32, Pose2)]) -> Vec<Edge> {
+    pub fn edges(&self, places: &[(PlaceId, Pose2)]) -> Vec<Edge> {
         let dist = |i: usize, j: usize| places[i].1.distance_to(&places[j].1);
         let n = places.len();
         let mut pairs: Vec<(usize, usize)> = Vec::new();
@@ -156,11 +108,11 @@ impl EdgeRule {
 mod tests {
     use super::*;
 
-    fn grid(w: u32, h: u32, spacing: f64) -> Vec<(u32, Pose2)> {
+    fn grid(w: u32, h: u32, spacing: f64) -> Vec<(PlaceId, Pose2)> {
         (0..w * h)
             .map(|i| {
                 (
-                    i,
+                    PlaceId(i),
                     Pose2::new((i % w) as f64 * spacing, (i / w) as f64 * spacing, 0.0),
                 )
             })
