@@ -399,8 +399,7 @@ mod tests {
 
     #[test]
     fn zero_length_edges_neither_trap_the_walk_nor_strand_it() {
-        // (places, edges, from, to, route, length)
-        let cases: [(u32, Edges, u32, u32, &[u32], f64); 3] = [
+        let cases: [Case; 3] = [
             // 0, 1 and 2 are one spot (zero-length edges among them), 1 and 2
             // each 1 m from 3: the least ids route to 3 goes through all of
             // them, once; and back from 2 to 0 costs nothing.
@@ -420,6 +419,8 @@ mod tests {
 
     /// Edges as pairs of places and their weights.
     type Edges = (&'static [(u32, u32)], &'static [f64]);
+    /// A route to find: places, edges, from, to, the route, its length.
+    type Case = (u32, Edges, u32, u32, &'static [u32], f64);
     const ZERO_SPOT: Edges = (
         &[(0, 1), (1, 2), (0, 2), (1, 3), (2, 3)],
         &[0.0, 0.0, 0.0, 1.0, 1.0],
