@@ -5,7 +5,7 @@ use std::path::{Path, PathBuf};
 use anyhow::{Context, Result};
 use cataglyph_core::dataset::INFO_FILE;
 use cataglyph_core::geometry::ImageGeometry;
-use cataglyph_features::{draw_regions, DetectorKind, Extractor, GrayImage};
+use cataglyph_features::{draw_regions, load_gray, DetectorKind, Extractor, Gray};
 use clap::Args;
 
 /// The features of one image.
@@ -48,7 +48,7 @@ pub fn read_geometry(path: &Path) -> Result<ImageGeometry> {
     Ok(g)
 }
 
-fn geometry_for(args: &FeaturesArgs, img: &GrayImage) -> Result<(ImageGeometry, String)> {
+fn geometry_for(args: &FeaturesArgs, img: &Gray) -> Result<(ImageGeometry, String)> {
     if let Some(p) = &args.geometry {
         return Ok((read_geometry(p)?, p.display().to_string()));
     }
@@ -79,7 +79,7 @@ fn geometry_for(args: &FeaturesArgs, img: &GrayImage) -> Result<(ImageGeometry, 
 }
 
 pub fn run(args: FeaturesArgs) -> Result<()> {
-    let img = GrayImage::load(&args.image)?;
+    let img = load_gray(&args.image)?;
     let (geometry, from) = geometry_for(&args, &img)?;
     let ex = Extractor {
         descriptors: args.descriptors,

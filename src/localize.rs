@@ -4,7 +4,7 @@ use cataglyph_core::PlaceId;
 use std::path::PathBuf;
 
 use anyhow::{bail, Context, Result};
-use cataglyph_features::{Extractor, GrayImage};
+use cataglyph_features::{load_gray, Extractor};
 use cataglyph_localize::{Hypothesis, Localization, RecognizerConfig};
 use cataglyph_map::Map;
 use cataglyph_nav::places::recognizer;
@@ -90,7 +90,7 @@ pub fn run(args: LocalizeArgs) -> Result<()> {
             args.map.display()
         ),
     };
-    let img = GrayImage::load(&args.panorama)?;
+    let img = load_gray(&args.panorama)?;
     let features = extractor
         .features(&img, &geometry)
         .with_context(|| format!("{} (geometry {from})", args.panorama.display()))?;

@@ -25,7 +25,6 @@ use std::path::PathBuf;
 use cataglyph_core::angle::wrap_pi;
 use cataglyph_core::geometry::ImageGeometry;
 use cataglyph_core::{Feature, Pose2};
-use cataglyph_features::GrayImage;
 use cataglyph_localize::{PlaceRecognizer, RecognizerConfig};
 use cataglyph_map::Map;
 use cataglyph_nav::places::recognizer;
@@ -89,7 +88,6 @@ impl LabMap {
         let img = scene
             .render_panorama(pose, height, &self.geometry, Supersample::DEFAULT)
             .unwrap();
-        let img = GrayImage::from_raw(img.width(), img.height(), img.as_raw()).unwrap();
         self.camera
             .extractor
             .features(&img, &self.geometry)

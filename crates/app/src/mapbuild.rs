@@ -23,7 +23,7 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 use anyhow::{bail, Context, Result};
 use cataglyph_core::dataset::{Dataset, DatasetEntry, DatasetInfo, ENTRIES_FILE, INFO_FILE};
 use cataglyph_core::{Feature, Pose2, Signature};
-use cataglyph_features::{DetectorKind, Extractor, GrayImage, Region, RegionOrientation};
+use cataglyph_features::{load_gray, DetectorKind, Extractor, Region, RegionOrientation};
 use cataglyph_localize::vocabulary::{VocabularyConfig, FORMAT};
 use cataglyph_localize::{Duplicates, PlaceRecognizer, RecognizerConfig};
 use cataglyph_map::{
@@ -355,7 +355,7 @@ fn fill(
             .into_par_iter()
             .map(|i| {
                 let path = ds.image_path(i);
-                let img = GrayImage::load(&path)?;
+                let img = load_gray(&path)?;
                 let located = extractor
                     .located(&img, geometry)
                     .with_context(|| path.display().to_string())?;

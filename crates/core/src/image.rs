@@ -121,6 +121,15 @@ impl Gray {
             .then(|| self.data[y as usize * self.width as usize + x as usize])
     }
 
+    /// Every pixel as (column, row, level), row by row.
+    pub fn enumerate(&self) -> impl Iterator<Item = (u32, u32, u8)> + '_ {
+        let w = self.width as usize;
+        self.data
+            .iter()
+            .enumerate()
+            .map(move |(i, &v)| ((i % w) as u32, (i / w) as u32, v))
+    }
+
     /// The darkest and the brightest level.
     pub fn range(&self) -> (u8, u8) {
         self.data
@@ -186,6 +195,7 @@ mod tests {
         assert_eq!(g.sample(-0.5, 0.0), Some(0.0));
         assert_eq!(g.sample(1.6, 0.0), None);
         assert_eq!(g.range(), (0, 100));
+        assert_eq!(g.enumerate().collect::<Vec<_>>(), [(0, 0, 0), (1, 0, 100)]);
         let bgr = Gray::from_interleaved(1, 1, 3, &[255, 0, 0]).unwrap();
         assert_eq!(bgr.pixels(), &[29]);
     }

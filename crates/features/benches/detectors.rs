@@ -3,7 +3,7 @@
 //! wrapper's cost (circular padding at the seam, conversion to features) shows as
 //! a ratio.
 use cataglyph_core::geometry::{Columns, ImageGeometry};
-use cataglyph_features::{DetectorKind, Extractor, GrayImage};
+use cataglyph_features::{load_gray, DetectorKind, Extractor};
 use criterion::{black_box, criterion_group, criterion_main, Criterion};
 use opencv::core::{KeyPoint, Mat, Point, Rect, Vector};
 use opencv::features2d::{MSER, SIFT};
@@ -12,7 +12,7 @@ use opencv::prelude::*;
 fn bench(c: &mut Criterion) {
     let path = cataglyph_testdata::path("panoramas/grossmugl/grossmugl.png");
     let mat = opencv::imgcodecs::imread(&path, opencv::imgcodecs::IMREAD_GRAYSCALE).unwrap();
-    let img = GrayImage::load(&path).unwrap();
+    let img = load_gray(&path).unwrap();
     let geometry = ImageGeometry::Equirectangular {
         width: 2048,
         rows: 512,

@@ -473,9 +473,10 @@ mod tests {
                 }
             }
         }
-        crate::GrayImage::from_raw(w as u32, h as u32, &px)
-            .expect("image")
-            .mat
+        crate::image::gray_to_mat(
+            &cataglyph_core::Gray::new(w as u32, h as u32, px).expect("image"),
+        )
+        .expect("matrix")
     }
 
     #[test]

@@ -4,18 +4,21 @@ use opencv::core::{Mat, Point, Scalar, Size};
 use opencv::imgproc;
 
 use crate::repeatability::Ellipse;
-use crate::{FeatureError, GrayImage, Region};
+use cataglyph_core::Gray;
+
+use crate::image::gray_to_mat;
+use crate::{FeatureError, Region};
 
 /// Writes `img` in colour with each region's ellipse drawn (MSER in green, a
 /// region with an orientation, DoG, in orange with its direction) to `path`
 /// (the format follows the extension).
 pub fn draw_regions(
-    img: &GrayImage,
+    img: &Gray,
     regions: &[Region],
     path: &std::path::Path,
 ) -> Result<(), FeatureError> {
     let mut colour = Mat::default();
-    imgproc::cvt_color_def(&img.mat, &mut colour, imgproc::COLOR_GRAY2BGR)?;
+    imgproc::cvt_color_def(&gray_to_mat(img)?, &mut colour, imgproc::COLOR_GRAY2BGR)?;
     for r in regions {
         let Some(e) = Ellipse::of(r) else { continue };
         // Semi-axes and orientation from the shape matrix's eigen decomposition.
@@ -55,13 +58,14 @@ pub fn draw_regions(
             imgproc::line(&mut colour, centre, tip, c, 1, imgproc::LINE_AA, 0)?;
         }
     }
-    let written = opencv::imgcodecs::imwrite_def(path, &colour)
-        .map_err(|e| FeatureError::BadImage(format!("{}: {}", path.display(), e.message)))?;
+    let unwritable = |detail: String| FeatureError::Unwritable {
+        path: path.display().to_string(),
+        detail,
+    };
+    let written =
+        opencv::imgcodecs::imwrite_def(path, &colour).map_err(|e| unwritable(e.message))?;
     if !written {
-        return Err(FeatureError::BadImage(format!(
-            "{}: could not be written",
-            path.display()
-        )));
+        return Err(unwritable("could not be written".into()));
     }
     Ok(())
 }

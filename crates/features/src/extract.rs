@@ -5,7 +5,10 @@ use cataglyph_core::geometry::ImageGeometry;
 use cataglyph_core::{Bearing, Feature};
 use serde::{Deserialize, Serialize};
 
-use crate::{Detector, DetectorKind, FeatureError, GrayImage, Region};
+use cataglyph_core::Gray;
+
+use crate::image::{gray_to_mat, padded_circularly};
+use crate::{Detector, DetectorKind, FeatureError, Region};
 
 /// Finds the features of panoramas: a detector, how far to pad around the seam,
 /// and whether to describe the regions.
@@ -81,7 +84,7 @@ impl Extractor {
     /// near the seam only the one whose centroid lies inside the image is kept.
     pub fn regions(
         &self,
-        img: &GrayImage,
+        img: &Gray,
         geometry: &ImageGeometry,
     ) -> Result<Vec<Region>, FeatureError> {
         Ok(self
@@ -95,7 +98,7 @@ impl Extractor {
     /// every region inside the geometry's useful area.
     pub fn features(
         &self,
-        img: &GrayImage,
+        img: &Gray,
         geometry: &ImageGeometry,
     ) -> Result<Vec<Feature>, FeatureError> {
         Ok(self
@@ -108,7 +111,7 @@ impl Extractor {
     /// The features with the regions they come from (pixel coordinates and shape).
     pub fn located(
         &self,
-        img: &GrayImage,
+        img: &Gray,
         geometry: &ImageGeometry,
     ) -> Result<Vec<(Region, Feature)>, FeatureError> {
         Ok(self
@@ -136,7 +139,7 @@ impl Extractor {
 
     fn detect(
         &self,
-        img: &GrayImage,
+        img: &Gray,
         geometry: &ImageGeometry,
         output: Output,
     ) -> Result<Vec<(Region, Option<cataglyph_core::Descriptor>)>, FeatureError> {
@@ -159,9 +162,9 @@ impl Extractor {
             })
         };
         if pad == 0 {
-            return run(&img.mat);
+            return run(&gray_to_mat(img)?);
         }
-        let padded = img.padded_circularly(pad as i32)?;
+        let padded = padded_circularly(img, pad as i32)?;
         let (pad, width) = (f64::from(pad), f64::from(img.width()));
         // Pixel centres are at integers: column c of the image covers [c - 0.5, c + 0.5).
         Ok(run(&padded)?

@@ -8,7 +8,7 @@ use cataglyph_homing::metrics::{all_pair_tasks, HomingMetrics, HomingTask};
 use cataglyph_homing::{AverageLandmarkVector, ElevationBand, Snapshot};
 use rayon::prelude::*;
 
-use crate::{Extractor, FeatureError, GrayImage};
+use crate::{load_gray, Extractor, FeatureError};
 
 /// The features of every image of `dataset`, in entry order, each image read
 /// and detected once (in parallel). `progress(done, total)` after each image.
@@ -26,7 +26,7 @@ pub fn dataset_features(
     (0..dataset.entries.len())
         .into_par_iter()
         .map(|i| {
-            let img = GrayImage::load(&dataset.image_path(i))?;
+            let img = load_gray(&dataset.image_path(i))?;
             let f = extractor.features(&img, &dataset.info.geometry)?;
             progress(
                 done.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1,

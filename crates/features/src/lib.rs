@@ -2,7 +2,8 @@
 //! OpenCV), SIFT descriptors for the regions of either, and the reduction of each
 //! region to a [`Bearing`](cataglyph_core::Bearing) through the image geometry.
 //!
-//! - [`GrayImage`]: an 8-bit grey image (loaded with OpenCV or wrapped from bytes);
+//! - [`load_gray`]: an image file read by OpenCV as the core's grey image
+//!   ([`Gray`]), which every function of the crate takes;
 //! - [`Detector`]: MSER or DoG with OpenCV's default parameters, returning
 //!   [`Region`]s (centroid, area, ellipse);
 //! - [`Extractor`]: regions -> [`Feature`](cataglyph_core::Feature)s on a panorama,
@@ -20,10 +21,11 @@ pub mod homing;
 mod image;
 pub mod repeatability;
 
+pub use cataglyph_core::Gray;
 pub use detect::{Detector, DetectorKind, DogParams, MserParams, Region};
 pub use draw::draw_regions;
 pub use extract::{Extractor, RegionOrientation};
-pub use image::GrayImage;
+pub use image::{gray_to_mat, load_gray};
 
 /// What can go wrong finding features.
 #[derive(Debug, thiserror::Error)]
@@ -36,9 +38,17 @@ pub enum FeatureError {
         /// More about the cause, if OpenCV said.
         detail: String,
     },
+    /// An image file could not be written.
+    #[error("{path}: {detail}")]
+    Unwritable {
+        /// The file.
+        path: String,
+        /// Why, as OpenCV said.
+        detail: String,
+    },
     /// The pixels do not make an image of the given size.
-    #[error("{0}")]
-    BadImage(String),
+    #[error(transparent)]
+    Image(#[from] cataglyph_core::image::ImageError),
     /// The geometry does not fit the image.
     #[error(transparent)]
     Geometry(#[from] cataglyph_core::geometry::GeometryError),

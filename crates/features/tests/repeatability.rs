@@ -2,7 +2,7 @@
 //! a planar wall, ground-truth homography), by the protocol of Mikolajczyk et al.
 use cataglyph_core::geometry::ImageGeometry;
 use cataglyph_features::repeatability::repeatability;
-use cataglyph_features::{Detector, DetectorKind, Extractor, GrayImage};
+use cataglyph_features::{load_gray, Detector, DetectorKind, Extractor, Gray};
 use nalgebra::Matrix3;
 use opencv::core::{FileStorage, FileStorage_Mode, Mat};
 use opencv::prelude::*;
@@ -19,10 +19,10 @@ fn mser_and_dog_on_graffiti() {
     let h: Mat = fs.get("H13").unwrap().mat().unwrap();
     fs.release().unwrap();
     let h = Matrix3::from_fn(|r, c| *h.at_2d::<f64>(r as i32, c as i32).unwrap());
-    let a = GrayImage::load(&data("homography/graf1.png")).unwrap();
-    let b = GrayImage::load(&data("homography/graf3.png")).unwrap();
+    let a = load_gray(&data("homography/graf1.png")).unwrap();
+    let b = load_gray(&data("homography/graf3.png")).unwrap();
     // Plain photographs: a geometry of the right size, no seam.
-    let plain = |img: &GrayImage| ImageGeometry::Mirror {
+    let plain = |img: &Gray| ImageGeometry::Mirror {
         width: img.width(),
         height: img.height(),
         center_x: f64::from(img.width()) / 2.0,

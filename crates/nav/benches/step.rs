@@ -9,7 +9,7 @@ use std::path::PathBuf;
 use std::sync::Arc;
 
 use cataglyph_core::Pose2;
-use cataglyph_features::{Extractor, GrayImage};
+use cataglyph_features::Extractor;
 use cataglyph_localize::RecognizerConfig;
 use cataglyph_map::Map;
 use cataglyph_nav::source::frame_to_gray;
@@ -35,7 +35,7 @@ fn step(c: &mut Criterion) {
         .unwrap();
     let frame = rt.block_on(cam.capture()).unwrap();
     let grey = frame_to_gray(&frame).unwrap();
-    let image = GrayImage::from_raw(grey.width(), grey.height(), grey.pixels()).unwrap();
+    let image = grey.clone();
     let bare = Extractor {
         descriptors: false,
         ..camera.extractor

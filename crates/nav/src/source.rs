@@ -5,7 +5,7 @@
 
 use cataglyph_core::geometry::ImageGeometry;
 use cataglyph_core::{Feature, Gray};
-use cataglyph_features::{Extractor, GrayImage};
+use cataglyph_features::Extractor;
 use cataglyph_robot_api::{BoxFuture, Camera, Frame};
 
 use crate::{BlindFrame, NavError};
@@ -87,7 +87,7 @@ impl PanoramaSource for PanoramicCamera {
         Box::pin(async move {
             let frame = self.camera.capture().await?;
             let grey = frame_to_gray(&frame)?;
-            let image = GrayImage::from_raw(grey.width(), grey.height(), grey.pixels())?;
+            let image = grey.clone();
             let extractor = Extractor {
                 descriptors: describe,
                 ..self.extractor

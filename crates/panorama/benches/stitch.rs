@@ -25,10 +25,9 @@ fn views() -> (Vec<Gray>, Pinhole) {
     let imgs = (0..PANS)
         .map(|i| {
             let pan = (20.0 * i as f64).to_radians();
-            let img = scene
+            scene
                 .render_pinhole(&pose, 1.0, pan, 0.0, &k, Supersample::DEFAULT)
-                .expect("render");
-            Gray::new(img.width(), img.height(), img.into_raw()).expect("image")
+                .expect("render")
         })
         .collect();
     (imgs, k)

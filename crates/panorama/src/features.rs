@@ -7,7 +7,6 @@
 use cataglyph_core::angle::angular_difference;
 use cataglyph_core::geometry::{Columns, ImageGeometry};
 use cataglyph_core::{Bearing, Feature};
-use cataglyph_features::GrayImage;
 pub use cataglyph_features::{DetectorKind, Extractor};
 use rayon::prelude::*;
 
@@ -78,7 +77,7 @@ pub fn sweep_features(
         .par_iter()
         .enumerate()
         .map(|(i, img)| {
-            let g = GrayImage::from_raw(img.width(), img.height(), img.pixels())?;
+            let g = img.clone();
             let found = ex.features(&g, &geo)?;
             Ok(found
                 .into_iter()

@@ -2,7 +2,7 @@
 //! so that this crate and the features crate accept and refuse the same files.
 
 use cataglyph_core::Gray;
-use opencv::core::{Mat, Vector};
+use opencv::core::Vector;
 use opencv::prelude::*;
 
 use crate::Result;
@@ -20,25 +20,23 @@ pub trait GrayFiles: Sized {
 
 impl GrayFiles for Gray {
     fn load(path: &std::path::Path) -> Result<Self> {
-        let img = cataglyph_features::GrayImage::load(path)?;
-        Ok(Gray::new(img.width(), img.height(), img.to_raw()?)?)
+        Ok(cataglyph_features::load_gray(path)?)
     }
 
     fn encode_png(&self) -> Result<Vec<u8>> {
         let mut buf = Vector::<u8>::new();
-        opencv::imgcodecs::imencode(".png", &to_mat(self)?, &mut buf, &Vector::new())?;
+        opencv::imgcodecs::imencode(
+            ".png",
+            &cataglyph_features::gray_to_mat(self)?,
+            &mut buf,
+            &Vector::new(),
+        )?;
         Ok(buf.to_vec())
     }
 
     fn save_png(&self, path: &std::path::Path) -> Result<()> {
         crate::write_atomically(path, &self.encode_png()?)
     }
-}
-
-/// The image as an OpenCV matrix (a copy).
-pub(crate) fn to_mat(img: &Gray) -> Result<Mat> {
-    let view = Mat::new_rows_cols_with_data(img.height() as i32, img.width() as i32, img.pixels())?;
-    Ok(view.try_clone()?)
 }
 
 #[cfg(test)]

@@ -8,7 +8,7 @@ use std::f64::consts::TAU;
 
 use cataglyph_core::geometry::{Columns, ImageGeometry};
 use cataglyph_core::{Bearing, Feature};
-use cataglyph_features::{Extractor, GrayImage};
+use cataglyph_features::Extractor;
 use rayon::prelude::*;
 
 use crate::{Gray, PanoramaError, Result};
@@ -100,7 +100,7 @@ pub fn mirror_features(
     extractor: &Extractor,
 ) -> Result<Vec<Feature>> {
     ring_of(img, geometry)?;
-    let g = GrayImage::from_raw(img.width(), img.height(), img.pixels())?;
+    let g = img.clone();
     Ok(extractor.features(&g, geometry)?)
 }
 

@@ -88,7 +88,7 @@ impl Keypoints {
 /// SIFT keypoints of a cylinder image, away from the edge of the camera's view
 /// (the black border would make corners of its own).
 pub fn keypoints(w: &Warped, opts: &FeatureOptions) -> Result<Keypoints> {
-    let img = crate::image::to_mat(&w.image)?;
+    let img = cataglyph_features::gray_to_mat(&w.image)?;
     let mut mask = Mat::default();
     let kernel = opencv::imgproc::get_structuring_element(
         opencv::imgproc::MORPH_RECT,
@@ -96,7 +96,7 @@ pub fn keypoints(w: &Warped, opts: &FeatureOptions) -> Result<Keypoints> {
         opencv::core::Point::new(-1, -1),
     )?;
     opencv::imgproc::erode(
-        &crate::image::to_mat(&w.mask)?,
+        &cataglyph_features::gray_to_mat(&w.mask)?,
         &mut mask,
         &kernel,
         opencv::core::Point::new(-1, -1),

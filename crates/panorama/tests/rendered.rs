@@ -7,7 +7,7 @@ mod common;
 use cataglyph_core::angle::angular_difference_deg;
 use cataglyph_core::geometry::{Columns, ImageGeometry};
 use cataglyph_core::{Feature, Pose2};
-use cataglyph_features::{DetectorKind, Extractor, GrayImage};
+use cataglyph_features::{DetectorKind, Extractor};
 use cataglyph_panorama::features::sweep_features;
 use cataglyph_panorama::mirror::{mirror_features, unwrap};
 use cataglyph_panorama::{stitch, Gray, Pinhole, StitchOptions};
@@ -20,10 +20,6 @@ fn scene(name: &str) -> Scene {
         &TextureSearch::standard(None),
     )
     .unwrap()
-}
-
-fn gray(img: image::GrayImage) -> Gray {
-    Gray::new(img.width(), img.height(), img.into_raw()).unwrap()
 }
 
 /// Azimuth differences (degrees) of features matched by descriptor (mutual
@@ -79,10 +75,9 @@ fn rendered_features(sc: &Scene, pose: &Pose2, focal: f64, rows: u32) -> Vec<Fea
         horizon_row: (f64::from(rows) - 1.0) / 2.0,
         columns: Columns::Clockwise,
     };
-    let img = sc
+    let g = sc
         .render_panorama(pose, 1.0, &geo, Supersample::DEFAULT)
         .unwrap();
-    let g = GrayImage::from_raw(img.width(), img.height(), img.as_raw()).unwrap();
     Extractor::new(DetectorKind::Mser)
         .features(&g, &geo)
         .unwrap()
@@ -92,10 +87,8 @@ fn render_views(sc: &Scene, pose: &Pose2, k: &Pinhole, pans_deg: &[f64]) -> Vec<
     pans_deg
         .iter()
         .map(|p| {
-            gray(
-                sc.render_pinhole(pose, 1.0, p.to_radians(), 0.0, k, Supersample::DEFAULT)
-                    .unwrap(),
-            )
+            sc.render_pinhole(pose, 1.0, p.to_radians(), 0.0, k, Supersample::DEFAULT)
+                .unwrap()
         })
         .collect()
 }
@@ -142,7 +135,7 @@ fn stitched_features_agree_with_the_rendered_panorama() {
     let per_view: usize = views
         .iter()
         .map(|v| {
-            let g = GrayImage::from_raw(v.width(), v.height(), v.pixels()).unwrap();
+            let g = v.clone();
             let geo = ImageGeometry::cylindrical(v.width(), v.height(), 1.0);
             ex.regions(&g, &geo).unwrap().len()
         })
@@ -189,16 +182,14 @@ fn mirror_image_unwraps_onto_the_rendered_strip() {
     let pose = Pose2::new(2.7, 3.6, 0.0);
     let size = 400u32;
     let raw_geo = ImageGeometry::vardy_mirror(size);
-    let raw = gray(
-        sc.render_panorama(&pose, 1.0, &raw_geo, Supersample::DEFAULT)
-            .unwrap(),
-    );
+    let raw = sc
+        .render_panorama(&pose, 1.0, &raw_geo, Supersample::DEFAULT)
+        .unwrap();
     let (strip, geo) = unwrap(&raw, &raw_geo).unwrap();
     save(&strip, "rendered", "vardy-mirror-unwrapped");
-    let direct = gray(
-        sc.render_panorama(&pose, 1.0, &geo, Supersample::DEFAULT)
-            .unwrap(),
-    );
+    let direct = sc
+        .render_panorama(&pose, 1.0, &geo, Supersample::DEFAULT)
+        .unwrap();
     save(&direct, "rendered", "vardy-equirect");
     // Correlation of the unwrapped strip with the renderer's own strip.
     let (a, b) = (strip.pixels(), direct.pixels());
@@ -222,7 +213,7 @@ fn mirror_image_unwraps_onto_the_rendered_strip() {
     // happens to a few percent of them at this density).
     let ex = Extractor::new(DetectorKind::Mser);
     let ours = mirror_features(&raw, &raw_geo, &ex).unwrap();
-    let g = GrayImage::from_raw(direct.width(), direct.height(), direct.pixels()).unwrap();
+    let g = direct.clone();
     let theirs = ex.features(&g, &geo).unwrap();
     let dist = |a: &Feature, b: &Feature| {
         (a.bearing.to_unit_vector().dot(&b.bearing.to_unit_vector()))

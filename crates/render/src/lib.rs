@@ -22,8 +22,7 @@ pub use world::{World, WorldError};
 
 use cataglyph_core::camera::CameraError;
 use cataglyph_core::geometry::{Columns, GeometryError, ImageGeometry};
-use cataglyph_core::{Bearing, Pinhole, Pose2};
-use image::GrayImage;
+use cataglyph_core::{Bearing, Gray, Pinhole, Pose2};
 use nalgebra::Vector3;
 use rayon::prelude::*;
 
@@ -72,11 +71,17 @@ pub enum PoseError {
 
 /// Writes a grey image as PNG with fast compression (rendered grids are large;
 /// the default compression costs more time than the rendering).
-pub fn save_png(img: &GrayImage, path: &std::path::Path) -> image::ImageResult<()> {
+pub fn save_png(img: &Gray, path: &std::path::Path) -> image::ImageResult<()> {
     use image::codecs::png::{CompressionType, FilterType, PngEncoder};
+    use image::ImageEncoder;
     let file = std::io::BufWriter::new(std::fs::File::create(path)?);
     let encoder = PngEncoder::new_with_quality(file, CompressionType::Fast, FilterType::Adaptive);
-    img.write_with_encoder(encoder)
+    encoder.write_image(
+        img.pixels(),
+        img.width(),
+        img.height(),
+        image::ExtendedColorType::L8,
+    )
 }
 
 /// Rays per pixel along each axis (`n` gives n x n rays).
@@ -116,7 +121,7 @@ impl Scene {
         camera_height: f64,
         geometry: &ImageGeometry,
         ss: Supersample,
-    ) -> Result<GrayImage, RenderError> {
+    ) -> Result<Gray, RenderError> {
         geometry.validate()?;
         let eye = self.eye(pose, camera_height)?;
         let (w, h) = geometry.size();
@@ -186,7 +191,7 @@ impl Scene {
         tilt: f64,
         k: &Pinhole,
         ss: Supersample,
-    ) -> Result<GrayImage, RenderError> {
+    ) -> Result<Gray, RenderError> {
         k.validate()?;
         let eye = self.eye(pose, camera_height)?;
         let (sp, cp) = (pose.heading + pan).sin_cos();
@@ -224,7 +229,7 @@ impl Scene {
         h: u32,
         n: usize,
         ray: impl Fn(usize, usize) -> Ray<'a> + Sync,
-    ) -> GrayImage {
+    ) -> Gray {
         let (w, h) = (w as usize, h as usize);
         let mut buf = vec![0u8; w * h];
         buf.par_chunks_mut(w).enumerate().for_each(|(y, row)| {
@@ -240,7 +245,7 @@ impl Scene {
                 *px = (sum / (n * n) as f32 * 255.0).round().clamp(0.0, 255.0) as u8;
             }
         });
-        GrayImage::from_raw(w as u32, h as u32, buf).expect("buffer of the image's size")
+        Gray::new(w as u32, h as u32, buf).expect("buffer of the image's size")
     }
 
     /// The grey seen along one ray; `alpha` is the angle the ray stands for.

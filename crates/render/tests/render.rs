@@ -1,9 +1,8 @@
 //! The renderer's geometry, checked against the camera models it claims.
 use cataglyph_core::geometry::ImageGeometry;
-use cataglyph_core::{Bearing, Pinhole, Pose2};
+use cataglyph_core::{Bearing, Gray, Pinhole, Pose2};
 use cataglyph_render::world::{Block, Surface};
 use cataglyph_render::{presets, Scene, Supersample, TextureSearch, World};
-use image::GrayImage;
 use nalgebra::Vector3;
 
 /// A grey room with one small flat black marker facing the point `look_from`.
@@ -50,11 +49,11 @@ fn marker_world(marker: [f64; 3], look_from: [f64; 2], size: f64) -> Scene {
 
 /// Centroid of the darkness (255 - grey, background subtracted) of an image;
 /// `wrap` treats columns as circular around the given centre column.
-fn dark_centroid(img: &GrayImage, near: (f64, f64), radius: f64, wrap: bool) -> (f64, f64) {
-    let (w, _) = img.dimensions();
-    let bg = img.get_pixel(0, 0).0[0].max(200) as f64;
+fn dark_centroid(img: &Gray, near: (f64, f64), radius: f64, wrap: bool) -> (f64, f64) {
+    let w = img.width();
+    let bg = img.get(0, 0).unwrap().max(200) as f64;
     let (mut sx, mut sy, mut s) = (0.0, 0.0, 0.0);
-    for (x, y, p) in img.enumerate_pixels() {
+    for (x, y, p) in img.enumerate() {
         let mut dx = x as f64 - near.0;
         if wrap {
             dx -= (dx / w as f64).round() * w as f64;
@@ -63,7 +62,7 @@ fn dark_centroid(img: &GrayImage, near: (f64, f64), radius: f64, wrap: bool) -> 
         if dx.abs() > radius || dy.abs() > radius {
             continue;
         }
-        let m = (bg - p.0[0] as f64).max(0.0);
+        let m = (bg - p as f64).max(0.0);
         sx += m * (near.0 + dx);
         sy += m * y as f64;
         s += m;
@@ -177,9 +176,9 @@ fn heading_rotates_the_panorama_exactly() {
     for (deg, shift) in [(90.0, 180u32), (-45.0, 630), (180.0, 360)] {
         let turned = at(deg);
         let mut differ = 0;
-        for (x, y, p) in turned.enumerate_pixels() {
-            let q = base.get_pixel((x + 720 - shift) % 720, y).0[0];
-            let d = (i16::from(p.0[0]) - i16::from(q)).abs();
+        for (x, y, p) in turned.enumerate() {
+            let q = base.get((x + 720 - shift) % 720, y).unwrap();
+            let d = (i16::from(p) - i16::from(q)).abs();
             assert!(d <= 1, "heading {deg}: pixel {x},{y} differs by {d}");
             differ += usize::from(d > 0);
         }
@@ -211,15 +210,15 @@ fn pinhole_view_agrees_with_the_panorama() {
         let right = Vector3::new(sp, -cp, 0.0);
         let down = fwd.cross(&right);
         let (mut a, mut b) = (Vec::new(), Vec::new());
-        for (x, y, p) in view.enumerate_pixels() {
+        for (x, y, p) in view.enumerate() {
             let d = fwd + right * ((x as f64 - k.cx) / k.fx) + down * ((y as f64 - k.cy) / k.fy);
             let (px, py) = g
                 .bearing_to_pixel(&Bearing::from_vector(&d).unwrap())
                 .unwrap();
             let q = pano
-                .get_pixel(px.round() as u32 % 2880, py.round() as u32)
-                .0[0];
-            a.push(f64::from(p.0[0]));
+                .get(px.round() as u32 % 2880, py.round() as u32)
+                .unwrap();
+            a.push(f64::from(p));
             b.push(f64::from(q));
         }
         let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len() as f64;
@@ -256,15 +255,15 @@ fn rendering_is_deterministic_whatever_the_threads() {
             .render_panorama(&pose, 1.0, &g, Supersample::DEFAULT)
             .unwrap()
     });
-    assert_eq!(a.as_raw(), b.as_raw());
-    assert_eq!(a.as_raw(), c.as_raw());
+    assert_eq!(a.pixels(), b.pixels());
+    assert_eq!(a.pixels(), c.pixels());
     // and a fresh load of the same world gives the same bytes
     assert_eq!(
         lab()
             .render_panorama(&pose, 1.0, &g, Supersample::DEFAULT)
             .unwrap()
-            .as_raw(),
-        a.as_raw()
+            .pixels(),
+        a.pixels()
     );
 }
 
@@ -314,7 +313,7 @@ fn every_preset_loads_and_renders() {
             )
             .unwrap();
         let mean =
-            img.as_raw().iter().map(|&v| f64::from(v)).sum::<f64>() / img.as_raw().len() as f64;
+            img.pixels().iter().map(|&v| f64::from(v)).sum::<f64>() / img.pixels().len() as f64;
         assert!(mean > 20.0 && mean < 235.0, "{name}: mean grey {mean}");
     }
 }

@@ -10,9 +10,8 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Mutex, MutexGuard};
 
 use cataglyph_core::geometry::ImageGeometry;
-use cataglyph_core::{Pinhole, Pose2};
+use cataglyph_core::{Gray, Pinhole, Pose2};
 use cataglyph_robot_api::{BoxFuture, Camera, DeviceError, Frame, PanTilt, PanTiltLimits};
-use image::GrayImage;
 
 use super::{PoseSource, SimRobotError};
 use cataglyph_render::{RenderError, Scene, Supersample};
@@ -120,9 +119,9 @@ fn check_height(scene: &Scene, h: f64) -> Result<(), SimRobotError> {
 }
 
 /// A grey frame from a rendered image, or black when `image` is `None`.
-fn frame(image: Option<GrayImage>, width: u32, height: u32, sequence: u64) -> Frame {
+fn frame(image: Option<Gray>, width: u32, height: u32, sequence: u64) -> Frame {
     let data = match image {
-        Some(img) => img.into_raw(),
+        Some(img) => img.into_pixels(),
         None => vec![0; width as usize * height as usize],
     };
     Frame {

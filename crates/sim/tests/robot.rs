@@ -420,7 +420,7 @@ fn the_panorama_camera_renders_the_scene_at_the_true_pose() {
         scene
             .render_panorama(pose, 1.0, &geometry, cfg.supersample)
             .unwrap()
-            .into_raw()
+            .into_pixels()
     };
     let first = block_on(cam.capture()).unwrap();
     assert_eq!(
@@ -467,7 +467,7 @@ fn a_mirror_lens_takes_ring_images() {
     let expected = scene
         .render_panorama(&r.truth(), 1.0, &ring, cfg.supersample)
         .unwrap();
-    assert_eq!(f.data, expected.into_raw());
+    assert_eq!(f.data, expected.into_pixels());
     let bad = PanoramaCameraConfig {
         lens: Some(ImageGeometry::Mirror {
             width: 120,
@@ -619,7 +619,7 @@ fn a_sweep_of_the_pan_tilt_camera_returns_the_planned_views() {
         let want = scene
             .render_pinhole(&pose, 1.0, f.pan, f.tilt, &k, ss)
             .unwrap()
-            .into_raw();
+            .into_pixels();
         let diff = want
             .iter()
             .zip(&f.frame.data)
@@ -663,5 +663,5 @@ fn the_same_camera_sits_on_the_protocol_simulator() {
             Supersample::new(1).unwrap(),
         )
         .unwrap();
-    assert_eq!(frame.data, want.into_raw());
+    assert_eq!(frame.data, want.into_pixels());
 }

@@ -1,8 +1,8 @@
 //! Shared by the integration tests: rendered panoramas as feature-detector input.
 #![allow(dead_code)]
 use cataglyph_core::geometry::ImageGeometry;
+use cataglyph_core::Gray;
 use cataglyph_core::Pose2;
-use cataglyph_features::GrayImage;
 use cataglyph_render::{presets, Scene, Supersample, TextureSearch};
 
 pub fn scene(name: &str) -> Scene {
@@ -13,11 +13,10 @@ pub fn scene(name: &str) -> Scene {
     .unwrap()
 }
 
-pub fn panorama(scene: &Scene, pose: Pose2, g: &ImageGeometry) -> GrayImage {
-    let img = scene
+pub fn panorama(scene: &Scene, pose: Pose2, g: &ImageGeometry) -> Gray {
+    scene
         .render_panorama(&pose, 1.0, g, Supersample::DEFAULT)
-        .unwrap();
-    GrayImage::from_raw(img.width(), img.height(), img.as_raw()).unwrap()
+        .unwrap()
 }
 
 pub fn temp(name: &str) -> std::path::PathBuf {
