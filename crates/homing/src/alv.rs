@@ -11,6 +11,17 @@ pub enum HomingError {
     /// The home snapshot holds no feature.
     #[error("the home snapshot holds no feature")]
     EmptyHome,
+    /// No landmark of the current view corresponds to one of the home view.
+    #[error("no feature of the current view corresponds to one of the home snapshot")]
+    NoCorrespondence,
+    /// A correspondence names a bearing that its snapshot does not have.
+    #[error("correspondence ({current}, {home}) names a bearing past the end of a snapshot")]
+    BadCorrespondence {
+        /// The index into the current snapshot.
+        current: usize,
+        /// The index into the home snapshot.
+        home: usize,
+    },
 }
 
 /// The features seen at one place, as bearings in the robot's frame, with the
@@ -99,10 +110,66 @@ pub fn home_vector(current: &Snapshot, home: &Snapshot) -> Result<HomeVector, Ho
     Ok(c.home_vector_to(&h))
 }
 
+/// Eq. 5 over corresponding landmarks only: `pairs` joins the index of a
+/// bearing of `current` to the index of the same landmark's bearing in
+/// `home` (by descriptor matching on a robot, by identity in a simulation),
+/// and both ALVs are taken over the joined landmarks alone, so that the two
+/// sides average the same landmarks. A landmark joined twice counts twice.
+///
+/// Why this brings the robot home, where the plain ALV of two different
+/// feature sets need not: for one set of landmarks `L_i` seen from `x`,
+/// `ALV(x) = -grad f(x)` with `f(x) = mean |L_i - x|`, so the home vector
+/// `ALV(x) - ALV(h) = -grad g(x)` with `g(x) = f(x) + ALV(h) . x`. `g` is
+/// convex (a sum of distances plus a linear term) and `grad g(h) = 0`: the
+/// home vector is the steepest descent direction of a convex function whose
+/// minimum is home, and it never points away from home
+/// (`v . (h - x) >= g(x) - g(h) >= 0`). `crates/homing/tests/matched.rs`
+/// checks both on random constellations and homes along it.
+pub fn matched_home_vector(
+    current: &Snapshot,
+    home: &Snapshot,
+    pairs: &[(usize, usize)],
+) -> Result<HomeVector, HomingError> {
+    if home.bearings.is_empty() {
+        return Err(HomingError::EmptyHome);
+    }
+    if pairs.is_empty() {
+        return Err(HomingError::NoCorrespondence);
+    }
+    let mut cur = Vec::with_capacity(pairs.len());
+    let mut hom = Vec::with_capacity(pairs.len());
+    for &(c, h) in pairs {
+        match (current.bearings.get(c), home.bearings.get(h)) {
+            (Some(&bc), Some(&bh)) => {
+                cur.push(bc);
+                hom.push(bh);
+            }
+            _ => {
+                return Err(HomingError::BadCorrespondence {
+                    current: c,
+                    home: h,
+                })
+            }
+        }
+    }
+    home_vector(
+        &Snapshot::new(cur, current.heading),
+        &Snapshot::new(hom, home.heading),
+    )
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
     use std::f64::consts::{FRAC_PI_2, PI, TAU};
+
+    /// A snapshot of features on the horizon at these azimuths, facing north.
+    fn level(azimuths: &[f64]) -> Snapshot {
+        Snapshot::new(
+            azimuths.iter().map(|&a| Bearing::horizontal(a)).collect(),
+            0.0,
+        )
+    }
 
     #[test]
     fn symmetric_constellation_has_zero_alv() {
@@ -129,20 +196,8 @@ mod tests {
     #[test]
     fn two_landmarks_by_hand() {
         let s = std::f64::consts::FRAC_1_SQRT_2;
-        let current = Snapshot::new(
-            vec![
-                Bearing::horizontal(PI / 4.0),
-                Bearing::horizontal(-PI / 4.0),
-            ],
-            0.0,
-        );
-        let home = Snapshot::new(
-            vec![
-                Bearing::horizontal(FRAC_PI_2),
-                Bearing::horizontal(-FRAC_PI_2),
-            ],
-            0.0,
-        );
+        let current = level(&[PI / 4.0, -PI / 4.0]);
+        let home = level(&[FRAC_PI_2, -FRAC_PI_2]);
         let h = home_vector(&current, &home).unwrap();
         assert!((h.0 - Vector2::new(s, 0.0)).norm() < 1e-12);
         assert!(h.direction().unwrap().abs() < 1e-12);
@@ -174,6 +229,32 @@ mod tests {
         let empty = Snapshot::default();
         assert_eq!(home_vector(&empty, &full), Err(HomingError::EmptyCurrent));
         assert_eq!(home_vector(&full, &empty), Err(HomingError::EmptyHome));
+    }
+
+    #[test]
+    fn matched_vectors_use_the_joined_landmarks_only() {
+        // The two landmarks of `two_landmarks_by_hand`, plus a spurious
+        // feature on each side that the other does not see.
+        let current = level(&[2.0, PI / 4.0, -PI / 4.0]);
+        let home = level(&[FRAC_PI_2, -FRAC_PI_2, -2.5]);
+        let h = matched_home_vector(&current, &home, &[(1, 0), (2, 1)]).unwrap();
+        let s = std::f64::consts::FRAC_1_SQRT_2;
+        assert!((h.0 - Vector2::new(s, 0.0)).norm() < 1e-12);
+        assert_eq!(
+            matched_home_vector(&current, &home, &[]),
+            Err(HomingError::NoCorrespondence)
+        );
+        assert_eq!(
+            matched_home_vector(&current, &home, &[(1, 0), (3, 1)]),
+            Err(HomingError::BadCorrespondence {
+                current: 3,
+                home: 1
+            })
+        );
+        assert_eq!(
+            matched_home_vector(&current, &Snapshot::default(), &[(0, 0)]),
+            Err(HomingError::EmptyHome)
+        );
     }
 
     #[test]

@@ -92,39 +92,51 @@ impl HomingController {
     ) -> Result<Step, HomingFailure> {
         match home_vector(current, home) {
             Err(HomingError::EmptyHome) => Err(HomingFailure::EmptyHome),
-            Err(HomingError::EmptyCurrent) => {
-                self.empty_in_row += 1;
-                if self.empty_in_row > self.max_empty_in_row {
-                    return Err(HomingFailure::EmptyProjections(self.empty_in_row));
-                }
-                Ok(match self.previous {
-                    Some(direction) => Step {
-                        direction,
-                        length: 1.0,
-                        kind: StepKind::PreviousOnEmpty,
-                        home: None,
-                    },
-                    None => self.random(StepKind::RandomOnEmpty, None, rng),
+            // The other error of `home_vector`: the current projection is empty.
+            Err(_) => self.step_from(None, rng),
+            Ok(h) => self.step_from(Some(h), rng),
+        }
+    }
+
+    /// The next step from a home vector computed elsewhere (for instance
+    /// [`matched_home_vector`](crate::matched_home_vector)); `None` where the
+    /// current view gave none (an empty projection, no correspondence), which
+    /// the paper's empty-projection rule handles.
+    pub fn step_from<R: Rng + ?Sized>(
+        &mut self,
+        vector: Option<HomeVector>,
+        rng: &mut R,
+    ) -> Result<Step, HomingFailure> {
+        let Some(h) = vector else {
+            self.empty_in_row += 1;
+            if self.empty_in_row > self.max_empty_in_row {
+                return Err(HomingFailure::EmptyProjections(self.empty_in_row));
+            }
+            return Ok(match self.previous {
+                Some(direction) => Step {
+                    direction,
+                    length: 1.0,
+                    kind: StepKind::PreviousOnEmpty,
+                    home: None,
+                },
+                None => self.random(StepKind::RandomOnEmpty, None, rng),
+            });
+        };
+        self.empty_in_row = 0;
+        match h
+            .direction()
+            .filter(|_| h.magnitude() > self.zero_threshold)
+        {
+            Some(direction) => {
+                self.previous = Some(direction);
+                Ok(Step {
+                    direction,
+                    length: 1.0,
+                    kind: StepKind::Home,
+                    home: Some(h),
                 })
             }
-            Ok(h) => {
-                self.empty_in_row = 0;
-                match h
-                    .direction()
-                    .filter(|_| h.magnitude() > self.zero_threshold)
-                {
-                    Some(direction) => {
-                        self.previous = Some(direction);
-                        Ok(Step {
-                            direction,
-                            length: 1.0,
-                            kind: StepKind::Home,
-                            home: Some(h),
-                        })
-                    }
-                    None => Ok(self.random(StepKind::RandomOnZero, Some(h), rng)),
-                }
-            }
+            None => Ok(self.random(StepKind::RandomOnZero, Some(h), rng)),
         }
     }
 

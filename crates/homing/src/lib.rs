@@ -4,7 +4,9 @@
 //!   towards the features of a [`Snapshot`];
 //! - [`home_vector`]: Eq. 5, `ALV(current) - ALV(home)`, after both snapshots are
 //!   turned into the common compass frame (each comes with the heading it was
-//!   taken at);
+//!   taken at); [`matched_home_vector`], the same over corresponding landmarks
+//!   only, which is the descent direction of a convex function whose minimum
+//!   is home;
 //! - [`HomingController`]: the paper's rules for when the home vector gives no
 //!   direction (zero vector: a small random step; empty projection: the previous
 //!   vector, a bounded number of times in a row);
@@ -19,7 +21,9 @@ mod band;
 mod controller;
 pub mod metrics;
 
-pub use alv::{home_vector, AverageLandmarkVector, HomeVector, HomingError, Snapshot};
+pub use alv::{
+    home_vector, matched_home_vector, AverageLandmarkVector, HomeVector, HomingError, Snapshot,
+};
 pub use band::{ElevationBand, ParseBandError};
 pub use controller::{HomingController, HomingFailure, Step, StepKind};
 
