@@ -49,8 +49,10 @@ pub struct NavigateArgs {
     #[arg(long, value_parser = parse_start)]
     start: Option<Pose2>,
     /// What directs each leg and says "arrived": `essential` (the direction
-    /// to the next place from the essential matrix against its signature) or
-    /// `alv` (the paper's Average Landmark Vector alone).
+    /// to the next place from the essential matrix against its signature),
+    /// `alv` (the paper's Average Landmark Vector alone) or `alv-matched`
+    /// (the ALV over the landmarks the panorama shares with the place's
+    /// signature).
     #[arg(long, default_value = "essential")]
     homing: HomingSignal,
     /// Which features home with the ALV: all, upper, lower, deg:N.

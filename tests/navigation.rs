@@ -219,6 +219,21 @@ fn ten_random_navigations_with_the_alv_alone() {
     evaluate(HomingSignal::Alv);
 }
 
+/// The ALV over corresponding landmarks on the same pairs, against the plain
+/// ALV: one landmark set on both sides makes the home vector point home (see
+/// `crates/homing/tests/matched.rs`), so it must reach more goals. Measured
+/// for docs/evaluation.md; its arrival is still the plain ALV's step rule.
+#[test]
+#[ignore = "a measurement for docs/evaluation.md; run with --ignored"]
+fn ten_random_navigations_with_the_matched_alv() {
+    let matched = evaluate(HomingSignal::AlvMatched);
+    let plain = evaluate(HomingSignal::Alv);
+    assert!(
+        matched > plain,
+        "the matched ALV reached {matched} goals, the plain ALV {plain}"
+    );
+}
+
 #[test]
 fn through_the_p2os_driver_over_a_pseudo_terminal() {
     let lab = lab();

@@ -11,7 +11,7 @@
 
 use std::borrow::Borrow;
 
-use cataglyph_core::{Feature, PlaceId, Signature};
+use cataglyph_core::{Bearing, Feature, PlaceId, Signature};
 use nalgebra::Vector3;
 
 use crate::essential::refine::{refine, Motion};
@@ -395,6 +395,35 @@ impl PlaceRecognizer {
             .map(|(i, _)| i)
             .collect();
         Ok(self.rank(&descriptors, &bearings, candidates))
+    }
+
+    /// The landmarks a query shares with one place: each feature of `query`
+    /// whose descriptor matches one of the place's (the recogniser's ratio
+    /// test and mutual check, after its duplicates rule, as localisation
+    /// matches them), as the pair (query bearing, place bearing). Empty for a
+    /// query without descriptors or an unknown place.
+    pub fn correspondences(
+        &self,
+        query: &[Feature],
+        place: PlaceId,
+    ) -> Result<Vec<(Bearing, Bearing)>, LocalizeError> {
+        let Some(p) = self.places.iter().find(|p| p.id == place) else {
+            return Ok(Vec::new());
+        };
+        let Some((descriptors, bearings)) = self.query(query)? else {
+            return Ok(Vec::new());
+        };
+        Ok(
+            match_descriptors(&descriptors, &p.descriptors, &self.config.matching)
+                .into_iter()
+                .filter_map(|m| {
+                    Some((
+                        Bearing::from_vector(&bearings[m.query])?,
+                        Bearing::from_vector(&p.bearings[m.train])?,
+                    ))
+                })
+                .collect(),
+        )
     }
 
     /// The query's descriptors and bearings, checked against the map's

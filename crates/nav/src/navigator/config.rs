@@ -17,6 +17,13 @@ pub enum HomingSignal {
     /// compass-aligned; arrival when the step, halved each time the home
     /// vector turns back, falls below the arrival step.
     Alv,
+    /// The ALV over corresponding landmarks only
+    /// ([`cataglyph_homing::matched_home_vector`]): the band's features of the
+    /// panorama that match (ratio test, mutual) the target's signature, and
+    /// the features they match, compass-aligned; the same arrival as the ALV.
+    /// A view without a correspondence follows the paper's empty-projection
+    /// rule.
+    AlvMatched,
     /// The direction towards the target place from the essential matrix of
     /// the panorama against the target's signature (what localisation
     /// computes anyway); arrival when the median parallax of the matches
@@ -32,8 +39,11 @@ impl std::str::FromStr for HomingSignal {
     fn from_str(s: &str) -> Result<Self, String> {
         match s {
             "alv" => Ok(Self::Alv),
+            "alv-matched" => Ok(Self::AlvMatched),
             "essential" => Ok(Self::Essential),
-            _ => Err(format!("homing signal '{s}': expected alv or essential")),
+            _ => Err(format!(
+                "homing signal '{s}': expected alv, alv-matched or essential"
+            )),
         }
     }
 }

@@ -1,6 +1,6 @@
 //! The loop: localise, plan, and home from node to node by a homing signal
-//! ([`HomingSignal`]: the essential-matrix direction by default, or the paper's
-//! ALV).
+//! ([`HomingSignal`]: the essential-matrix direction by default, the paper's
+//! ALV, or the ALV over the landmarks shared with the target's signature).
 //!
 //! States (see `docs/architecture.md`):
 //! - **Localise**: a panorama with descriptors against every signature. No
@@ -39,7 +39,7 @@ mod step;
 pub use config::{HomingSignal, NavConfig};
 pub use report::{LegReport, NavEvent, NavFailure, NavReport};
 
-use step::{Decision, Move, Signal, StepInput, StepSource};
+use step::{Decision, Leg, Move, Signal, StepInput, StepSource};
 
 use crate::motion::{drive, turn, DriveOutcome};
 use crate::{LostReason, MapProblem, NavError, NavMap, Observation, PanoramaSource};
@@ -289,12 +289,15 @@ impl<'m> Navigator<'m> {
         run.report.path.push(target.name.clone());
         let mut source = Signal::for_leg(
             self.config.signal,
-            self.map,
-            to,
-            &target.name,
-            home,
-            arrival.parallax,
-            self.config.max_empty_in_row,
+            Leg {
+                map: self.map,
+                to,
+                place: &target.name,
+                home,
+                band,
+                arrival_parallax: arrival.parallax,
+                max_empty_in_row: self.config.max_empty_in_row,
+            },
         );
         let mut step_length = self.config.step;
         let mut previous: Option<f64> = None;
@@ -473,6 +476,7 @@ mod tests {
     fn homing_signals_parse() {
         assert_eq!("alv".parse(), Ok(HomingSignal::Alv));
         assert_eq!("essential".parse(), Ok(HomingSignal::Essential));
+        assert_eq!("alv-matched".parse(), Ok(HomingSignal::AlvMatched));
         assert!("compass".parse::<HomingSignal>().is_err());
     }
 }

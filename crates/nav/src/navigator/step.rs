@@ -1,12 +1,14 @@
 //! One step of a leg, by a homing signal. Each signal is a type behind
-//! [`StepSource`] ([`AlvStep`], [`EssentialStep`]) and [`Signal`] picks one
+//! [`StepSource`] ([`AlvStep`], [`AlvMatchedStep`], [`EssentialStep`]) and [`Signal`] picks one
 //! for a leg, so that a new signal is a new type here and a line in
 //! [`Signal::for_leg`]: the loop around them (turning, driving, halving the
 //! step, arrival by step length, events) does not change.
 
 use cataglyph_core::angle::wrap_pi;
-use cataglyph_core::{Feature, PlaceId};
-use cataglyph_homing::{HomingController, HomingFailure, Snapshot, StepKind};
+use cataglyph_core::{Bearing, Feature, PlaceId};
+use cataglyph_homing::{
+    matched_home_vector, ElevationBand, HomingController, HomingFailure, Snapshot, Step, StepKind,
+};
 use rand_chacha::ChaCha8Rng;
 
 use super::HomingSignal;
@@ -40,6 +42,20 @@ pub(super) struct Move {
     pub parallax: Option<f64>,
     /// The signal that made the step.
     pub signal: HomingSignal,
+}
+
+impl Move {
+    /// The move of an ALV step (`signal`: which ALV made it).
+    fn of_alv(s: Step, signal: HomingSignal) -> Self {
+        Move {
+            direction: s.direction,
+            length: s.length,
+            kind: Some(s.kind),
+            home_magnitude: s.home.map(|h| h.magnitude()),
+            parallax: None,
+            signal,
+        }
+    }
 }
 
 /// What one step decided.
@@ -88,14 +104,7 @@ impl StepSource for AlvStep {
 
     fn step(&mut self, input: StepInput<'_>) -> Result<Decision, NavError> {
         match self.controller.step(input.current, &self.home, input.rng) {
-            Ok(s) => Ok(Decision::Move(Move {
-                direction: s.direction,
-                length: s.length,
-                kind: Some(s.kind),
-                home_magnitude: s.home.map(|h| h.magnitude()),
-                parallax: None,
-                signal: HomingSignal::Alv,
-            })),
+            Ok(s) => Ok(Decision::Move(Move::of_alv(s, HomingSignal::Alv))),
             Err(HomingFailure::EmptyHome) => Err(MapProblem::NoFeatures(self.place.clone()).into()),
             Err(e @ HomingFailure::EmptyProjections(_)) => Ok(Decision::Fail(e.to_string())),
         }
@@ -158,32 +167,95 @@ impl StepSource for EssentialStep<'_> {
     }
 }
 
+/// The ALV over the landmarks the panorama shares with the target's
+/// signature ([`cataglyph_homing::matched_home_vector`]): the same landmarks
+/// on both sides, so that the home vector descends a convex function whose
+/// minimum is the place. Steps and arrival as the ALV's; a view without a
+/// correspondence follows the paper's empty-projection rule.
+pub(super) struct AlvMatchedStep<'m> {
+    map: &'m NavMap,
+    to: PlaceId,
+    band: ElevationBand,
+    /// The compass heading the target's panorama was taken at.
+    home_heading: f64,
+    controller: HomingController,
+}
+
+impl StepSource for AlvMatchedStep<'_> {
+    fn needs_descriptors(&self) -> bool {
+        true
+    }
+
+    fn step(&mut self, input: StepInput<'_>) -> Result<Decision, NavError> {
+        let (here, there): (Vec<Bearing>, Vec<Bearing>) = self
+            .map
+            .recognizer()
+            .correspondences(input.features, self.to)?
+            .into_iter()
+            .filter(|(q, p)| self.band.contains(q) && self.band.contains(p))
+            .unzip();
+        let pairs: Vec<(usize, usize)> = (0..here.len()).map(|i| (i, i)).collect();
+        let vector = matched_home_vector(
+            &Snapshot::new(here, input.compass),
+            &Snapshot::new(there, self.home_heading),
+            &pairs,
+        )
+        .ok();
+        match self.controller.step_from(vector, input.rng) {
+            Ok(s) => Ok(Decision::Move(Move::of_alv(s, HomingSignal::AlvMatched))),
+            Err(e) => Ok(Decision::Fail(e.to_string())),
+        }
+    }
+}
+
+/// What a leg's step source is made from.
+pub(super) struct Leg<'m, 'a> {
+    /// The map.
+    pub map: &'m NavMap,
+    /// The target place.
+    pub to: PlaceId,
+    /// Its name.
+    pub place: &'a str,
+    /// Its snapshot in the homing band, with its compass heading.
+    pub home: Snapshot,
+    /// The homing band.
+    pub band: ElevationBand,
+    /// The essential signal's arrival parallax, radians.
+    pub arrival_parallax: f64,
+    /// Empty projections allowed in a row.
+    pub max_empty_in_row: u32,
+}
+
 /// The step source of one leg, by the configured signal.
 pub(super) enum Signal<'m> {
     /// [`AlvStep`].
     Alv(AlvStep),
     /// [`EssentialStep`].
     Essential(EssentialStep<'m>),
+    /// [`AlvMatchedStep`].
+    AlvMatched(AlvMatchedStep<'m>),
 }
 
 impl<'m> Signal<'m> {
-    /// The source of `signal` for a leg to the place `to` of `map` (named
-    /// `place`, snapshot `home`).
-    pub fn for_leg(
-        signal: HomingSignal,
-        map: &'m NavMap,
-        to: PlaceId,
-        place: &str,
-        home: Snapshot,
-        arrival_parallax: f64,
-        max_empty_in_row: u32,
-    ) -> Self {
-        let alv = AlvStep::new(home, place, max_empty_in_row);
+    /// The source of `signal` for `leg`.
+    pub fn for_leg(signal: HomingSignal, leg: Leg<'m, '_>) -> Self {
+        let home_heading = leg.home.heading;
+        let alv = AlvStep::new(leg.home, leg.place, leg.max_empty_in_row);
         match signal {
             HomingSignal::Alv => Self::Alv(alv),
-            HomingSignal::Essential => {
-                Self::Essential(EssentialStep::new(map, to, arrival_parallax, alv))
-            }
+            HomingSignal::AlvMatched => Self::AlvMatched(AlvMatchedStep {
+                map: leg.map,
+                to: leg.to,
+                band: leg.band,
+                home_heading,
+                controller: HomingController::new(leg.max_empty_in_row),
+            }),
+            HomingSignal::Essential => Self::Essential(EssentialStep::new(
+                leg.map,
+                leg.to,
+                leg.arrival_parallax,
+                alv,
+            )),
         }
     }
 }
@@ -193,6 +265,7 @@ impl StepSource for Signal<'_> {
         match self {
             Self::Alv(s) => s.needs_descriptors(),
             Self::Essential(s) => s.needs_descriptors(),
+            Self::AlvMatched(s) => s.needs_descriptors(),
         }
     }
 
@@ -200,6 +273,7 @@ impl StepSource for Signal<'_> {
         match self {
             Self::Alv(s) => s.step(input),
             Self::Essential(s) => s.step(input),
+            Self::AlvMatched(s) => s.step(input),
         }
     }
 }
