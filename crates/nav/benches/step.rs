@@ -1,6 +1,7 @@
 //! What one homing step of the loop costs on the bundled robot-lab map: the
 //! rendered panorama, its features with and without descriptors, the
-//! essential-matrix check against one place, and a global localisation.
+//! essential-matrix check against one place, the matched ALV's home vector
+//! against it, and a global localisation.
 //!
 //! ```sh
 //! cargo bench -p cataglyph-nav --bench step
@@ -10,6 +11,7 @@ use std::sync::Arc;
 
 use cataglyph_core::Pose2;
 use cataglyph_features::Extractor;
+use cataglyph_homing::{matched_home_vector, Snapshot};
 use cataglyph_localize::RecognizerConfig;
 use cataglyph_map::Map;
 use cataglyph_nav::source::frame_to_gray;
@@ -34,8 +36,7 @@ fn step(c: &mut Criterion) {
         .build()
         .unwrap();
     let frame = rt.block_on(cam.capture()).unwrap();
-    let grey = frame_to_gray(&frame).unwrap();
-    let image = grey.clone();
+    let image = frame_to_gray(&frame).unwrap();
     let bare = Extractor {
         descriptors: false,
         ..camera.extractor
@@ -59,6 +60,24 @@ fn step(c: &mut Criterion) {
             nav.recognizer()
                 .localize_among(&features, &[target])
                 .unwrap()
+        })
+    });
+    let home_heading = nav.place(target).unwrap().compass;
+    g.bench_function("matched ALV home vector against the next place", |b| {
+        b.iter(|| {
+            let (here, there): (Vec<_>, Vec<_>) = nav
+                .recognizer()
+                .correspondences(&features, target)
+                .unwrap()
+                .into_iter()
+                .unzip();
+            let pairs: Vec<(usize, usize)> = (0..here.len()).map(|i| (i, i)).collect();
+            matched_home_vector(
+                &Snapshot::new(here, 0.5),
+                &Snapshot::new(there, home_heading),
+                &pairs,
+            )
+            .unwrap()
         })
     });
     g.bench_function("localise among all 36 places", |b| {

@@ -86,8 +86,7 @@ impl PanoramaSource for PanoramicCamera {
     fn acquire(&mut self, describe: bool) -> BoxFuture<'_, Result<Observation, NavError>> {
         Box::pin(async move {
             let frame = self.camera.capture().await?;
-            let grey = frame_to_gray(&frame)?;
-            let image = grey.clone();
+            let image = frame_to_gray(&frame)?;
             let extractor = Extractor {
                 descriptors: describe,
                 ..self.extractor

@@ -77,8 +77,7 @@ pub fn sweep_features(
         .par_iter()
         .enumerate()
         .map(|(i, img)| {
-            let g = img.clone();
-            let found = ex.features(&g, &geo)?;
+            let found = ex.features(img, &geo)?;
             Ok(found
                 .into_iter()
                 .filter_map(|f| {

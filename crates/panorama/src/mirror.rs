@@ -100,8 +100,7 @@ pub fn mirror_features(
     extractor: &Extractor,
 ) -> Result<Vec<Feature>> {
     ring_of(img, geometry)?;
-    let g = img.clone();
-    Ok(extractor.features(&g, geometry)?)
+    Ok(extractor.features(img, geometry)?)
 }
 
 #[cfg(test)]

@@ -135,9 +135,8 @@ fn stitched_features_agree_with_the_rendered_panorama() {
     let per_view: usize = views
         .iter()
         .map(|v| {
-            let g = v.clone();
             let geo = ImageGeometry::cylindrical(v.width(), v.height(), 1.0);
-            ex.regions(&g, &geo).unwrap().len()
+            ex.regions(v, &geo).unwrap().len()
         })
         .sum();
     eprintln!("{per_view} regions in the views, {} kept", ours.len());
@@ -213,8 +212,7 @@ fn mirror_image_unwraps_onto_the_rendered_strip() {
     // happens to a few percent of them at this density).
     let ex = Extractor::new(DetectorKind::Mser);
     let ours = mirror_features(&raw, &raw_geo, &ex).unwrap();
-    let g = direct.clone();
-    let theirs = ex.features(&g, &geo).unwrap();
+    let theirs = ex.features(&direct, &geo).unwrap();
     let dist = |a: &Feature, b: &Feature| {
         (a.bearing.to_unit_vector().dot(&b.bearing.to_unit_vector()))
             .clamp(-1.0, 1.0)
