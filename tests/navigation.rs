@@ -1,10 +1,13 @@
 //! The navigation loop end to end on the bundled robot-lab map: the simulated
 //! Pioneer in the rendered lab, ten seeded start/goal pairs; the same loop
 //! through the P2OS driver and the Pioneer simulator over a pseudo-terminal;
-//! and a robot that cannot see or starts off the map, which must stop.
+//! and a robot that cannot see or starts off the map, which must stop. Behind
+//! `--ignored`, every homing signal on ten pairs in each of the robot lab,
+//! the square room and the corridor.
 //!
-//! The figures of docs/evaluation.md come from
-//! `cargo test --release --test navigation -- --nocapture --test-threads 1`.
+//! The figures of docs/evaluation.md come from `make eval-navigation`
+//! (`cargo test --release --test navigation -- --ignored --nocapture
+//! --test-threads 1`).
 
 use std::path::PathBuf;
 use std::sync::Arc;
@@ -22,25 +25,68 @@ use cataglyph_sim::{
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
-/// The bundled map of the robot lab, opened as `cataglyph navigate` opens it,
-/// with the world it was rendered in (the map says which).
+mod common;
+
+/// A map with the world it was rendered in (the map says which), opened as
+/// `cataglyph navigate` opens it.
 struct Lab {
     session: Session,
     world: World,
     scene: Arc<Scene>,
 }
 
-fn lab() -> Lab {
-    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("maps/robot-lab.sqlite");
-    let session = Session::open(&path).expect("the bundled map maps/robot-lab.sqlite");
+/// The map at `path`, in its world.
+fn site(path: &std::path::Path) -> Lab {
+    let session = Session::open(path).unwrap_or_else(|e| panic!("{}: {e:#}", path.display()));
     let (world, dir) = session.sim_world(None).unwrap();
-    assert_eq!(world.name, "robot-lab");
     let scene = Arc::new(cataglyph_app::world::scene_of(&world, dir.as_deref()).unwrap());
     Lab {
         session,
         world,
         scene,
     }
+}
+
+/// The bundled map of the robot lab.
+fn lab() -> Lab {
+    let lab = site(&PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("maps/robot-lab.sqlite"));
+    assert_eq!(lab.world.name, "robot-lab");
+    lab
+}
+
+/// The bundled map of the square room.
+fn square_room() -> Lab {
+    let room = site(&PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("maps/square-room.sqlite"));
+    assert_eq!(room.world.name, "square-room");
+    room
+}
+
+/// A map of the corridor, rendered and built as `scripts/evaluation.sh`
+/// renders its grid (2 x 30 places 0.6 m apart), with `map build`'s defaults.
+fn corridor() -> Lab {
+    let dir = common::temp("navigation-corridor");
+    let grid = dir.join("grid");
+    common::ok(&common::cataglyph(&[
+        "render",
+        "grid",
+        "--world",
+        "corridor",
+        "--nx",
+        "2",
+        "--ny",
+        "30",
+        "--spacing",
+        "0.6",
+        "--origin",
+        "0.8,2.0",
+        "--out",
+        grid.to_str().unwrap(),
+    ]));
+    let map = dir.join("corridor.sqlite");
+    common::ok(&common::map_build(&grid, &map, &["--edges", "grid"]));
+    let corridor = site(&map);
+    assert_eq!(corridor.world.name, "corridor");
+    corridor
 }
 
 impl Lab {
@@ -157,16 +203,17 @@ fn pairs(lab: &Lab, n: usize) -> Vec<(Pose2, PlaceId, PlaceId)> {
     out
 }
 
-fn evaluate(signal: HomingSignal) -> usize {
-    let lab = lab();
+/// Ten seeded navigations in `lab` with `signal`: the goals reached within
+/// 0.3 m.
+fn evaluate(lab: &Lab, signal: HomingSignal) -> usize {
     let config = NavConfig {
         signal,
         ..NavConfig::default()
     };
     let mut reached = 0;
     let (mut ratios, mut legs, mut steps) = (Vec::new(), 0usize, 0u32);
-    for (i, (start, from, goal)) in pairs(&lab, 10).into_iter().enumerate() {
-        let (result, report, robot) = simulate(&lab, start, goal, config, i as u64);
+    for (i, (start, from, goal)) in pairs(lab, 10).into_iter().enumerate() {
+        let (result, report, robot) = simulate(lab, start, goal, config, i as u64);
         let g = lab.session.places.place(goal).unwrap();
         let end = robot.truth();
         let gp = g.pose.unwrap();
@@ -185,7 +232,8 @@ fn evaluate(signal: HomingSignal) -> usize {
         legs += report.legs.len();
         steps += report.legs.iter().map(|l| l.steps).sum::<u32>();
         println!(
-            "{signal:?} run {i}: {} -> {} ({} edges): {} at {distance:.3} m from the goal, driven {driven:.2} m / shortest {shortest:.2} m, {} legs, {} steps{}",
+            "{} {signal} run {i}: {} -> {} ({} edges): {} at {distance:.3} m from the goal, driven {driven:.2} m / shortest {shortest:.2} m, {} legs, {} steps{}",
+            lab.world.name,
             lab.session.places.place(from).unwrap().name,
             g.name,
             lab.hops(from, goal),
@@ -197,7 +245,8 @@ fn evaluate(signal: HomingSignal) -> usize {
     }
     ratios.sort_by(f64::total_cmp);
     println!(
-        "{signal:?}: {reached}/10 within 0.3 m; path length ratio (driven / shortest path of the graph) median {:.2}, max {:.2}; {:.1} steps per leg",
+        "{} {signal}: {reached}/10 within 0.3 m; path length ratio (driven / shortest path of the graph) median {:.2}, max {:.2}; {:.1} steps per leg",
+        lab.world.name,
         ratios[ratios.len() / 2],
         ratios[ratios.len() - 1],
         f64::from(steps) / legs.max(1) as f64
@@ -207,31 +256,44 @@ fn evaluate(signal: HomingSignal) -> usize {
 
 #[test]
 fn ten_random_navigations_in_the_robot_lab() {
-    let reached = evaluate(HomingSignal::Essential);
+    let reached = evaluate(&lab(), HomingSignal::Essential);
     assert!(reached >= 9, "{reached} of 10 within 0.3 m of the goal");
 }
 
-/// The paper's homing alone on the same pairs: measured, not required (the
-/// lab's walls bend the ALV's field; see docs/evaluation.md).
-#[test]
-#[ignore = "a measurement for docs/evaluation.md; run with --ignored"]
-fn ten_random_navigations_with_the_alv_alone() {
-    evaluate(HomingSignal::Alv);
+/// Every signal on the ten pairs of one world: the matched ALV must reach
+/// every goal (issue 14's target); the plain ALV and scale space are
+/// measured, and neither may beat the matched ALV.
+fn every_signal(lab: &Lab) {
+    let matched = evaluate(lab, HomingSignal::AlvMatched);
+    let scale = evaluate(lab, HomingSignal::Scale);
+    let plain = evaluate(lab, HomingSignal::Alv);
+    println!(
+        "{}: alv-matched {matched}/10, scale {scale}/10, alv {plain}/10",
+        lab.world.name
+    );
+    assert_eq!(matched, 10, "the matched ALV reached {matched} of 10 goals");
+    assert!(scale <= matched && plain <= matched);
 }
 
-/// The ALV over corresponding landmarks on the same pairs, against the plain
-/// ALV: one landmark set on both sides makes the home vector point home (see
-/// `crates/homing/tests/matched.rs`), so it must reach more goals. Measured
-/// for docs/evaluation.md; its arrival is still the plain ALV's step rule.
+/// The homing signals in the robot lab (docs/evaluation.md).
 #[test]
-#[ignore = "a measurement for docs/evaluation.md; run with --ignored"]
-fn ten_random_navigations_with_the_matched_alv() {
-    let matched = evaluate(HomingSignal::AlvMatched);
-    let plain = evaluate(HomingSignal::Alv);
-    assert!(
-        matched > plain,
-        "the matched ALV reached {matched} goals, the plain ALV {plain}"
-    );
+#[ignore = "a measurement for docs/evaluation.md (about 15 minutes); make eval-navigation"]
+fn every_signal_in_the_robot_lab() {
+    every_signal(&lab());
+}
+
+/// The homing signals in the square room (docs/evaluation.md).
+#[test]
+#[ignore = "a measurement for docs/evaluation.md (about 15 minutes); make eval-navigation"]
+fn every_signal_in_the_square_room() {
+    every_signal(&square_room());
+}
+
+/// The homing signals in the corridor (docs/evaluation.md).
+#[test]
+#[ignore = "a measurement for docs/evaluation.md (about 15 minutes); make eval-navigation"]
+fn every_signal_in_the_corridor() {
+    every_signal(&corridor());
 }
 
 #[test]

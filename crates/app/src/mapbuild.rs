@@ -23,7 +23,7 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 use anyhow::{bail, Context, Result};
 use cataglyph_core::dataset::{Dataset, DatasetEntry, DatasetInfo, ENTRIES_FILE, INFO_FILE};
 use cataglyph_core::{Feature, Pose2, Signature};
-use cataglyph_features::{load_gray, DetectorKind, Extractor, Region, RegionOrientation};
+use cataglyph_features::{load_gray, DetectorKind, Extractor, RegionOrientation, Selection};
 use cataglyph_localize::vocabulary::{VocabularyConfig, FORMAT};
 use cataglyph_localize::{Duplicates, PlaceRecognizer, RecognizerConfig};
 use cataglyph_map::{
@@ -225,34 +225,6 @@ fn vocabulary_config(words: u32) -> VocabularyConfig {
     }
 }
 
-/// At most `max` of the features, the most salient (DoG: strongest response;
-/// MSER: largest region), in their detection order.
-fn strongest(
-    located: Vec<(Region, Feature)>,
-    kind: DetectorKind,
-    max: Option<u32>,
-) -> Vec<Feature> {
-    let Some(max) = max.map(|m| m as usize).filter(|&m| m < located.len()) else {
-        return located.into_iter().map(|(_, f)| f).collect();
-    };
-    let salience = |r: &Region| match kind {
-        DetectorKind::Dog => r.response,
-        DetectorKind::Mser => r.area,
-    };
-    let mut order: Vec<usize> = (0..located.len()).collect();
-    // Stable: equal salience keeps the detection order.
-    order.sort_by(|&a, &b| salience(&located[b].0).total_cmp(&salience(&located[a].0)));
-    let mut keep = vec![false; located.len()];
-    for &i in &order[..max] {
-        keep[i] = true;
-    }
-    located
-        .into_iter()
-        .zip(keep)
-        .filter_map(|((_, f), k)| k.then_some(f))
-        .collect()
-}
-
 /// How `map build` drops duplicate features: as the localiser's default does,
 /// unless `--keep-duplicates`.
 fn dedup(options: &BuildOptions) -> Option<Duplicates> {
@@ -294,6 +266,10 @@ pub fn build_map(
     }
     let extractor = Extractor {
         orientation: options.orientation,
+        selection: Selection {
+            duplicates: dedup(options),
+            max_features: options.max_features,
+        },
         ..Extractor::new(options.detector)
     };
     let vocabulary = vocabulary_config(options.vocabulary_words);
@@ -303,13 +279,10 @@ pub fn build_map(
     let made = MapProvenance {
         camera_height,
         dataset: Some(ds.info.clone()),
-        duplicates: dedup(options).map(|d| DuplicatesRecord {
-            angle_deg: d.angle.to_degrees(),
-            scale_ratio: d.scale_ratio,
-        }),
+        duplicates: extractor.selection.duplicates.map(DuplicatesRecord::from),
         edges: Some(options.edges.to_string()),
         extractor: Some(serde_json::to_value(extractor).context("the extractor as JSON")?),
-        max_features: options.max_features,
+        max_features: extractor.selection.max_features,
         vocabulary: Some(VocabularyRecord {
             branching: vocabulary.branching,
             depth: vocabulary.depth,
@@ -347,7 +320,6 @@ fn fill(
 ) -> Result<Built> {
     let ds = &source.dataset;
     let geometry = &ds.info.geometry;
-    let duplicates = dedup(options);
     let done = AtomicUsize::new(0);
     let total = ds.entries.len();
     let features: Vec<Vec<Feature>> = with_threads(options.threads, || {
@@ -356,23 +328,11 @@ fn fill(
             .map(|i| {
                 let path = ds.image_path(i);
                 let img = load_gray(&path)?;
-                let located = extractor
-                    .located(&img, geometry)
+                let features = extractor
+                    .features(&img, geometry)
                     .with_context(|| path.display().to_string())?;
                 progress(done.fetch_add(1, Ordering::Relaxed) + 1, total);
-                let located = match duplicates {
-                    Some(d) => {
-                        let kept = d.kept(&located, |(_, f)| f);
-                        let mut located = located.into_iter().map(Some).collect::<Vec<_>>();
-                        kept.into_iter().filter_map(|i| located[i].take()).collect()
-                    }
-                    None => located,
-                };
-                Ok(strongest(
-                    located,
-                    extractor.detector.kind(),
-                    options.max_features,
-                ))
+                Ok(features)
             })
             .collect::<Vec<Result<_>>>()
             // The first failure in the data set's order, whichever thread met

@@ -171,6 +171,18 @@ impl Job {
     }
 }
 
+/// The loop's view of a robot that is its own compass.
+fn parts<'a, R: MobileBase + Compass>(
+    robot: &'a R,
+    panorama: &'a mut dyn PanoramaSource,
+) -> Robot<'a> {
+    Robot {
+        base: robot,
+        compass: robot,
+        panorama,
+    }
+}
+
 /// An opened map, ready for runs.
 pub struct Session {
     /// The map.
@@ -378,21 +390,30 @@ impl Session {
         panorama: &mut dyn PanoramaSource,
         observer: Option<Observer<'_>>,
     ) -> Result<NavReport, NavFailure> {
-        let navigator = match Navigator::new(&self.places, job.config) {
-            Ok(n) => n,
-            Err(error) => {
-                return Err(NavFailure {
-                    error,
-                    report: Box::default(),
-                })
-            }
-        };
-        let parts = Robot {
-            base: robot,
-            compass: robot,
-            panorama,
-        };
-        navigator.navigate(parts, job.goal, observer).await
+        let navigator = self.navigator(job)?;
+        navigator
+            .navigate(parts(robot, panorama), job.goal, observer)
+            .await
+    }
+
+    /// One homing leg of `job` on `robot` to the goal from where the robot
+    /// stands, by the signal alone ([`Navigator::home`]). The robot is
+    /// stopped on every way out.
+    pub async fn home<R: MobileBase + Compass>(
+        &self,
+        job: &Job,
+        robot: &R,
+        panorama: &mut dyn PanoramaSource,
+    ) -> Result<NavReport, NavFailure> {
+        let navigator = self.navigator(job)?;
+        navigator.home(parts(robot, panorama), job.goal, None).await
+    }
+
+    fn navigator(&self, job: &Job) -> Result<Navigator<'_>, NavFailure> {
+        Navigator::new(&self.places, job.config).map_err(|error| NavFailure {
+            error,
+            report: Box::default(),
+        })
     }
 
     /// [`Session::drive`], stopping the robot on Ctrl-C.

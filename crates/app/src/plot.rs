@@ -66,8 +66,10 @@ pub fn trajectories_svg(
     let root = SVGBackend::new(path, size).into_drawing_area();
     root.fill(&WHITE).map_err(|e| err(&e))?;
     let caption = format!(
-        "ALV homing runs: {} features on {} wall(s)",
-        config.features, config.walls
+        "{} homing runs: {} features on {} wall(s)",
+        config.signal.label(),
+        config.features,
+        config.walls
     );
     let mut chart =
         floor_chart(&root, &caption, 0.0..config.width, 0.0..config.length).map_err(|e| err(&e))?;
@@ -166,32 +168,7 @@ pub fn navigation_svg(path: &Path, plot: &NavigationPlot<'_>) -> Result<(), Plot
     root.fill(&WHITE).map_err(|e| err(&e))?;
     let mut chart = floor_chart(&root, &plot.title, x0..x1, y0..y1).map_err(|e| err(&e))?;
     if let Some(w) = plot.world {
-        let (a, b) = (w.room.width, w.room.length);
-        chart
-            .draw_series(LineSeries::new(
-                [(0.0, 0.0), (a, 0.0), (a, b), (0.0, b), (0.0, 0.0)],
-                BLACK.stroke_width(3),
-            ))
-            .map_err(|e| err(&e))?;
-        for block in &w.boxes {
-            let (s, c) = block.yaw_deg.to_radians().sin_cos();
-            let (hx, hy) = (block.size[0] / 2.0, block.size[1] / 2.0);
-            let corner = |u: f64, v: f64| {
-                (
-                    block.center[0] + c * u - s * v,
-                    block.center[1] + s * u + c * v,
-                )
-            };
-            let outline = vec![
-                corner(-hx, -hy),
-                corner(hx, -hy),
-                corner(hx, hy),
-                corner(-hx, hy),
-            ];
-            chart
-                .draw_series([Polygon::new(outline, RGBColor(200, 200, 200).filled())])
-                .map_err(|e| err(&e))?;
-        }
+        draw_world(&mut chart, w).map_err(|e| err(&e))?;
     }
     let at = |i: usize| (plot.places[i].1, plot.places[i].2);
     let in_range = |i: &usize| *i < plot.places.len();
@@ -240,5 +217,35 @@ pub fn navigation_svg(path: &Path, plot: &NavigationPlot<'_>) -> Result<(), Plot
             .map_err(|e| err(&e))?;
     }
     root.present().map_err(|e| err(&e))?;
+    Ok(())
+}
+
+/// Draws the room's outline (black) and its boxes (grey) on `chart`.
+pub fn draw_world(
+    chart: &mut FloorChart<'_, '_>,
+    w: &World,
+) -> Result<(), DrawingAreaErrorKind<std::io::Error>> {
+    let (a, b) = (w.room.width, w.room.length);
+    chart.draw_series(LineSeries::new(
+        [(0.0, 0.0), (a, 0.0), (a, b), (0.0, b), (0.0, 0.0)],
+        BLACK.stroke_width(3),
+    ))?;
+    for block in &w.boxes {
+        let (s, c) = block.yaw_deg.to_radians().sin_cos();
+        let (hx, hy) = (block.size[0] / 2.0, block.size[1] / 2.0);
+        let corner = |u: f64, v: f64| {
+            (
+                block.center[0] + c * u - s * v,
+                block.center[1] + s * u + c * v,
+            )
+        };
+        let outline = vec![
+            corner(-hx, -hy),
+            corner(hx, -hy),
+            corner(hx, hy),
+            corner(-hx, hy),
+        ];
+        chart.draw_series([Polygon::new(outline, RGBColor(200, 200, 200).filled())])?;
+    }
     Ok(())
 }

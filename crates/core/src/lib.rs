@@ -15,6 +15,7 @@ mod bearing;
 pub mod camera;
 pub mod data;
 pub mod dataset;
+mod duplicates;
 mod feature;
 pub mod geometry;
 pub mod image;
@@ -23,6 +24,7 @@ mod signature;
 
 pub use bearing::Bearing;
 pub use camera::Pinhole;
+pub use duplicates::Duplicates;
 pub use feature::{Descriptor, Feature};
 pub use image::Gray;
 pub use pose::Pose2;

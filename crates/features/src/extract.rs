@@ -8,7 +8,7 @@ use serde::{Deserialize, Serialize};
 use cataglyph_core::Gray;
 
 use crate::image::{gray_to_mat, padded_circularly};
-use crate::{Detector, DetectorKind, FeatureError, Region};
+use crate::{Detector, DetectorKind, FeatureError, Region, Selection};
 
 /// Finds the features of panoramas: a detector, how far to pad around the seam,
 /// and whether to describe the regions.
@@ -26,6 +26,11 @@ pub struct Extractor {
     /// before there was a choice): upright, as those maps were built.
     #[serde(default = "RegionOrientation::upright")]
     pub orientation: RegionOrientation,
+    /// Which of the detected features to keep (by default all). Not part of
+    /// a stored extractor: a map records its selection beside it (the
+    /// duplicates rule and the feature limit of its provenance).
+    #[serde(skip)]
+    pub selection: Selection,
 }
 
 /// How a region without an orientation of its own (MSER) is turned before
@@ -76,6 +81,7 @@ impl Extractor {
             seam_padding: Self::DEFAULT_SEAM_PADDING,
             descriptors: true,
             orientation: RegionOrientation::default(),
+            selection: Selection::default(),
         }
     }
 
@@ -95,7 +101,7 @@ impl Extractor {
     }
 
     /// The features of `img`: bearing, angular size and (if asked) descriptor of
-    /// every region inside the geometry's useful area.
+    /// every region inside the geometry's useful area that the selection keeps.
     pub fn features(
         &self,
         img: &Gray,
@@ -108,13 +114,14 @@ impl Extractor {
             .collect())
     }
 
-    /// The features with the regions they come from (pixel coordinates and shape).
+    /// The features with the regions they come from (pixel coordinates and
+    /// shape), those the selection keeps.
     pub fn located(
         &self,
         img: &Gray,
         geometry: &ImageGeometry,
     ) -> Result<Vec<(Region, Feature)>, FeatureError> {
-        Ok(self
+        let located = self
             .detect(
                 img,
                 geometry,
@@ -134,7 +141,8 @@ impl Extractor {
                 };
                 Some((r, feature))
             })
-            .collect())
+            .collect();
+        Ok(self.selection.apply(located, self.detector.kind()))
     }
 
     fn detect(

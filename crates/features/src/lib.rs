@@ -20,12 +20,14 @@ mod extract;
 pub mod homing;
 mod image;
 pub mod repeatability;
+mod select;
 
 pub use cataglyph_core::Gray;
 pub use detect::{Detector, DetectorKind, DogParams, MserParams, Region};
 pub use draw::draw_regions;
 pub use extract::{Extractor, RegionOrientation};
 pub use image::{gray_to_mat, load_gray};
+pub use select::Selection;
 
 /// What can go wrong finding features.
 #[derive(Debug, thiserror::Error)]

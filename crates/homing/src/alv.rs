@@ -71,10 +71,14 @@ impl AverageLandmarkVector {
     /// The same vector expressed in a frame turned `angle` radians clockwise,
     /// i.e. the vector rotated counter-clockwise by `angle`.
     pub fn rotated(&self, angle: f64) -> Self {
-        let (s, c) = angle.sin_cos();
-        let v = self.0;
-        Self(Vector2::new(c * v.x - s * v.y, s * v.x + c * v.y))
+        Self(rotate(self.0, angle))
     }
+}
+
+/// `v` turned counter-clockwise by `angle` radians.
+fn rotate(v: Vector2<f64>, angle: f64) -> Vector2<f64> {
+    let (s, c) = angle.sin_cos();
+    Vector2::new(c * v.x - s * v.y, s * v.x + c * v.y)
 }
 
 /// Eq. 5: the vector from the current place towards home, in the compass frame.
@@ -94,6 +98,12 @@ impl HomeVector {
     /// zero vector, which gives no direction.
     pub fn direction(&self) -> Option<f64> {
         (self.0.norm_squared() > 0.0).then(|| self.0.y.atan2(self.0.x))
+    }
+
+    /// The vector turned counter-clockwise by `angle` radians: from a view's
+    /// own frame into the compass frame by the view's heading.
+    pub fn rotated(&self, angle: f64) -> Self {
+        Self(rotate(self.0, angle))
     }
 
     /// Direction relative to a robot whose compass heading is `heading`.

@@ -6,7 +6,11 @@
 //!   turned into the common compass frame (each comes with the heading it was
 //!   taken at); [`matched_home_vector`], the same over corresponding landmarks
 //!   only, which is the descent direction of a convex function whose minimum
-//!   is home;
+//!   is home; [`scale_home_vector`], homing in scale space (Churchill and
+//!   Vardy): matched landmarks that grew push away, those that shrank pull,
+//!   in the current view's frame (no compass);
+//! - [`HomingSignal`]: the names of the homing signals (the ALV, the matched
+//!   ALV, scale space, the essential matrix's direction);
 //! - [`HomingController`]: the paper's rules for when the home vector gives no
 //!   direction (zero vector: a small random step; empty projection: the previous
 //!   vector, a bounded number of times in a row);
@@ -20,12 +24,16 @@ mod alv;
 mod band;
 mod controller;
 pub mod metrics;
+mod scale;
+mod signal;
 
 pub use alv::{
     home_vector, matched_home_vector, AverageLandmarkVector, HomeVector, HomingError, Snapshot,
 };
 pub use band::{ElevationBand, ParseBandError};
 pub use controller::{HomingController, HomingFailure, Step, StepKind};
+pub use scale::{scale_home_vector, ScaledPair};
+pub use signal::HomingSignal;
 
 /// The examples of the crate's README, run as doctests.
 #[cfg(doctest)]

@@ -15,18 +15,8 @@ use nalgebra::Vector2;
 use proptest::prelude::*;
 use proptest::test_runner::RngSeed;
 
-const SIDE: f64 = 10.0;
-
-/// A point on the walls, `t` in [0, 4) going round the room.
-fn on_wall(t: f64) -> Vector2<f64> {
-    let (side, f) = (t.floor(), (t - t.floor()) * SIDE);
-    match side as u8 {
-        0 => Vector2::new(f, 0.0),
-        1 => Vector2::new(SIDE, f),
-        2 => Vector2::new(SIDE - f, SIDE),
-        _ => Vector2::new(0.0, SIDE - f),
-    }
-}
+mod common;
+use common::on_wall;
 
 /// What a robot at `at`, its compass reading `heading`, sees of the landmarks.
 fn view(landmarks: &[Vector2<f64>], at: Vector2<f64>, heading: f64) -> Snapshot {

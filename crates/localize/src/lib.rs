@@ -45,8 +45,10 @@ pub mod vocabulary;
 
 pub use error::LocalizeError;
 
+pub use cataglyph_core::Duplicates;
 pub use recognition::{
-    Duplicates, GeometryModel, Hypothesis, Localization, PlaceRecognizer, RecognizerConfig,
+    GeometryModel, Hypothesis, LandmarkPair, Localization, PlaceRecognizer,
+    RecognizerConfig,
 };
 
 /// Descriptor sets for the unit tests.

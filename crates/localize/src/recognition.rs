@@ -11,7 +11,7 @@
 
 use std::borrow::Borrow;
 
-use cataglyph_core::{Bearing, Feature, PlaceId, Signature};
+use cataglyph_core::{Bearing, Duplicates, Feature, PlaceId, Signature};
 use nalgebra::Vector3;
 
 use crate::essential::refine::{refine, Motion};
@@ -68,81 +68,6 @@ pub struct RecognizerConfig {
     /// Keep one feature of each group of duplicates, in the map and in the
     /// query ([`Duplicates`]); `None` (the paper) keeps them all.
     pub duplicates: Option<Duplicates>,
-}
-
-/// Features that are one image region detected twice: MSER reports a region
-/// at several thresholds of its nested family, with nearly the same centre,
-/// size and descriptor. Such twins defeat Lowe's ratio test (the second
-/// nearest descriptor is the twin of the nearest), so a true match is lost;
-/// on the rendered robot lab, keeping one of each doubles the matches
-/// between neighbouring places.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Duplicates {
-    /// Bearings closer than this are one place in the image, radians.
-    pub angle: f64,
-    /// Angular sizes within this ratio of each other are one size.
-    pub scale_ratio: f64,
-}
-
-impl Default for Duplicates {
-    fn default() -> Self {
-        Self {
-            angle: 0.2f64.to_radians(),
-            scale_ratio: 1.5,
-        }
-    }
-}
-
-impl Duplicates {
-    /// The features with every later duplicate of an earlier one left out.
-    pub fn distinct(&self, features: &[Feature]) -> Vec<Feature> {
-        self.kept(features, |f| f)
-            .into_iter()
-            .map(|i| features[i].clone())
-            .collect()
-    }
-
-    /// The indices, ascending, of the items that [`Self::distinct`] keeps:
-    /// each item's feature by `feature` (for features carried with more, such
-    /// as their image regions).
-    pub fn kept<T>(&self, items: &[T], feature: impl Fn(&T) -> &Feature) -> Vec<usize> {
-        use std::collections::HashMap;
-        let cell = self.angle.max(1e-9);
-        let key = |f: &Feature| {
-            (
-                (f.bearing.azimuth / cell).floor() as i64,
-                (f.bearing.elevation / cell).floor() as i64,
-            )
-        };
-        let columns = (std::f64::consts::TAU / cell).ceil() as i64;
-        let mut grid: HashMap<(i64, i64), Vec<usize>> = HashMap::new();
-        let mut kept: Vec<usize> = Vec::with_capacity(items.len());
-        for (index, item) in items.iter().enumerate() {
-            let f = feature(item);
-            let (ka, ke) = key(f);
-            let v = f.bearing.to_unit_vector();
-            let twin = (-1..=1).any(|da| {
-                (-1..=1).any(|de| {
-                    grid.get(&((ka + da).rem_euclid(columns), ke + de))
-                        .is_some_and(|ids| {
-                            ids.iter().any(|&i| {
-                                let k = feature(&items[i]);
-                                let (a, b) = (k.scale.max(f.scale), k.scale.min(f.scale));
-                                k.bearing.to_unit_vector().angle(&v) < self.angle
-                                    && a <= b * self.scale_ratio
-                            })
-                        })
-                })
-            });
-            if !twin {
-                grid.entry((ka.rem_euclid(columns), ke))
-                    .or_default()
-                    .push(index);
-                kept.push(index);
-            }
-        }
-        kept
-    }
 }
 
 impl RecognizerConfig {
@@ -227,6 +152,22 @@ struct Place {
     descriptors: DescriptorSet,
     /// Unit bearing of each descriptor's feature.
     bearings: Vec<Vector3<f64>>,
+    /// Angular size of each descriptor's feature, radians.
+    scales: Vec<f64>,
+}
+
+/// A landmark that two views share: a feature of the query and the place's
+/// feature whose descriptor it matches.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LandmarkPair {
+    /// Its bearing in the query's frame.
+    pub query: Bearing,
+    /// Its bearing in the place's frame.
+    pub place: Bearing,
+    /// Its angular size in the query, radians (0 where unknown).
+    pub query_scale: f64,
+    /// Its angular size at the place, radians (0 where unknown).
+    pub place_scale: f64,
 }
 
 /// Localises a panorama against the signatures of a map.
@@ -236,8 +177,9 @@ pub struct PlaceRecognizer {
     config: RecognizerConfig,
 }
 
-/// A signature's descriptors with the unit bearing of each one's feature.
-type Described = (DescriptorSet, Vec<Vector3<f64>>);
+/// A signature's descriptors with the unit bearing and the angular size of
+/// each one's feature.
+type Described = (DescriptorSet, Vec<Vector3<f64>>, Vec<f64>);
 
 /// The descriptors of `features` and the unit bearings of the same features,
 /// one feature of each group of duplicates (see [`Duplicates`]).
@@ -258,7 +200,8 @@ fn described(
             .iter()
             .map(|&i| features[i].bearing.to_unit_vector())
             .collect();
-        (set, bearings)
+        let scales = idx.iter().map(|&i| features[i].scale).collect();
+        (set, bearings, scales)
     }))
 }
 
@@ -287,9 +230,14 @@ impl PlaceRecognizer {
             if !ids.insert(s.id) {
                 return Err(LocalizeError::DuplicatePlace(s.id));
             }
-            let (descriptors, bearings) = match described(&s.features, config.duplicates)? {
+            let (descriptors, bearings, scales) = match described(&s.features, config.duplicates)?
+            {
                 Some(d) => d,
-                None => (DescriptorSet::new(dim.unwrap_or(1), [])?, Vec::new()),
+                None => (
+                    DescriptorSet::new(dim.unwrap_or(1), [])?,
+                    Vec::new(),
+                    Vec::new(),
+                ),
             };
             if !descriptors.is_empty() {
                 let d = *dim.get_or_insert(descriptors.dim());
@@ -306,6 +254,7 @@ impl PlaceRecognizer {
                 name: s.name.clone(),
                 descriptors,
                 bearings,
+                scales,
             });
         }
         if places.is_empty() {
@@ -366,7 +315,7 @@ impl PlaceRecognizer {
     /// query's frame). No descriptor in the query gives no hypothesis; a
     /// descriptor length that differs from the map's is an error.
     pub fn localize(&self, query: &[Feature]) -> Result<Localization, LocalizeError> {
-        let Some((descriptors, bearings)) = self.query(query)? else {
+        let Some((descriptors, bearings, _)) = self.query(query)? else {
             return Ok(Localization::default());
         };
         let candidates: Vec<usize> = match (&self.index, self.config.shortlist) {
@@ -384,7 +333,7 @@ impl PlaceRecognizer {
         query: &[Feature],
         places: &[PlaceId],
     ) -> Result<Localization, LocalizeError> {
-        let Some((descriptors, bearings)) = self.query(query)? else {
+        let Some((descriptors, bearings, _)) = self.query(query)? else {
             return Ok(Localization::default());
         };
         let candidates: Vec<usize> = self
@@ -400,27 +349,29 @@ impl PlaceRecognizer {
     /// The landmarks a query shares with one place: each feature of `query`
     /// whose descriptor matches one of the place's (the recogniser's ratio
     /// test and mutual check, after its duplicates rule, as localisation
-    /// matches them), as the pair (query bearing, place bearing). Empty for a
-    /// query without descriptors or an unknown place.
+    /// matches them). Empty for a query without descriptors or an unknown
+    /// place.
     pub fn correspondences(
         &self,
         query: &[Feature],
         place: PlaceId,
-    ) -> Result<Vec<(Bearing, Bearing)>, LocalizeError> {
+    ) -> Result<Vec<LandmarkPair>, LocalizeError> {
         let Some(p) = self.places.iter().find(|p| p.id == place) else {
             return Ok(Vec::new());
         };
-        let Some((descriptors, bearings)) = self.query(query)? else {
+        let Some((descriptors, bearings, scales)) = self.query(query)? else {
             return Ok(Vec::new());
         };
         Ok(
             match_descriptors(&descriptors, &p.descriptors, &self.config.matching)
                 .into_iter()
                 .filter_map(|m| {
-                    Some((
-                        Bearing::from_vector(&bearings[m.query])?,
-                        Bearing::from_vector(&p.bearings[m.train])?,
-                    ))
+                    Some(LandmarkPair {
+                        query: Bearing::from_vector(&bearings[m.query])?,
+                        place: Bearing::from_vector(&p.bearings[m.train])?,
+                        query_scale: scales[m.query],
+                        place_scale: p.scales[m.train],
+                    })
                 })
                 .collect(),
         )
@@ -429,7 +380,8 @@ impl PlaceRecognizer {
     /// The query's descriptors and bearings, checked against the map's
     /// descriptor length; `None` without a descriptor.
     fn query(&self, query: &[Feature]) -> Result<Option<Described>, LocalizeError> {
-        let Some((descriptors, bearings)) = described(query, self.config.duplicates)? else {
+        let Some((descriptors, bearings, scales)) = described(query, self.config.duplicates)?
+        else {
             return Ok(None);
         };
         if let Some(p) = self.places.iter().find(|p| !p.descriptors.is_empty()) {
@@ -441,7 +393,7 @@ impl PlaceRecognizer {
                 });
             }
         }
-        Ok(Some((descriptors, bearings)))
+        Ok(Some((descriptors, bearings, scales)))
     }
 
     /// Verifies the candidate places (indices) and ranks them.
@@ -566,42 +518,4 @@ where
     E: Estimator<Datum = Correspondence, Model = RelativePose>,
 {
     ransac(estimator, data, config)
-}
-
-#[cfg(test)]
-mod duplicate_tests {
-    use super::*;
-    use cataglyph_core::Bearing;
-
-    fn at(az_deg: f64, el_deg: f64, scale: f64) -> Feature {
-        Feature {
-            bearing: Bearing::new(az_deg.to_radians(), el_deg.to_radians()),
-            scale,
-            descriptor: None,
-        }
-    }
-
-    #[test]
-    fn twins_go_and_distinct_features_stay() {
-        let d = Duplicates::default();
-        let features = [
-            at(10.0, 0.0, 0.02),
-            // The same region a threshold later: a twin.
-            at(10.05, 0.05, 0.025),
-            // Same place, clearly larger: another region of the family.
-            at(10.0, 0.0, 0.05),
-            // Elsewhere.
-            at(10.5, 0.0, 0.02),
-            // Across the seam from 359.95 degrees.
-            at(359.95, 1.0, 0.02),
-            at(0.05, 1.0, 0.021),
-        ];
-        let kept = d.distinct(&features);
-        let az: Vec<f64> = kept
-            .iter()
-            .map(|f| (f.bearing.azimuth.to_degrees() * 100.0).round() / 100.0)
-            .collect();
-        assert_eq!(az, [10.0, 10.0, 10.5, 359.95]);
-        assert!(d.distinct(&[]).is_empty());
-    }
 }

@@ -2,6 +2,7 @@
 //! records in a map's provenance parameters, written and read as one type.
 
 use cataglyph_core::dataset::DatasetInfo;
+use cataglyph_core::Duplicates;
 use serde::{Deserialize, Serialize};
 
 use crate::Provenance;
@@ -14,6 +15,31 @@ pub struct DuplicatesRecord {
     pub angle_deg: f64,
     /// ... when their sizes differ by less than this ratio.
     pub scale_ratio: f64,
+}
+
+impl From<Duplicates> for DuplicatesRecord {
+    fn from(d: Duplicates) -> Self {
+        Self {
+            angle_deg: d.angle.to_degrees(),
+            scale_ratio: d.scale_ratio,
+        }
+    }
+}
+
+impl DuplicatesRecord {
+    /// The rule the record describes; `None` for a record that cannot be one
+    /// (an angle or a ratio that is not finite, a negative angle, a ratio
+    /// below one).
+    pub fn rule(&self) -> Option<Duplicates> {
+        let ok = self.angle_deg.is_finite()
+            && self.angle_deg >= 0.0
+            && self.scale_ratio.is_finite()
+            && self.scale_ratio >= 1.0;
+        ok.then(|| Duplicates {
+            angle: self.angle_deg.to_radians(),
+            scale_ratio: self.scale_ratio,
+        })
+    }
 }
 
 /// How the visual vocabulary was trained.

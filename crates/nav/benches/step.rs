@@ -1,7 +1,7 @@
 //! What one homing step of the loop costs on the bundled robot-lab map: the
 //! rendered panorama, its features with and without descriptors, the
-//! essential-matrix check against one place, the matched ALV's home vector
-//! against it, and a global localisation.
+//! essential-matrix check against one place, the matched ALV's and the
+//! scale-space home vector against it, and a global localisation.
 //!
 //! ```sh
 //! cargo bench -p cataglyph-nav --bench step
@@ -11,11 +11,10 @@ use std::sync::Arc;
 
 use cataglyph_core::Pose2;
 use cataglyph_features::Extractor;
-use cataglyph_homing::{matched_home_vector, Snapshot};
 use cataglyph_localize::RecognizerConfig;
 use cataglyph_map::Map;
 use cataglyph_nav::source::frame_to_gray;
-use cataglyph_nav::{MapCamera, NavMap};
+use cataglyph_nav::{MapCamera, NavConfig, NavMap};
 use cataglyph_render::{presets, Scene, TextureSearch};
 use cataglyph_robot_api::Camera;
 use cataglyph_sim::{PanoramaCameraConfig, PoseSource, SimPanoramaCamera};
@@ -62,22 +61,19 @@ fn step(c: &mut Criterion) {
                 .unwrap()
         })
     });
-    let home_heading = nav.place(target).unwrap().compass;
+    let band = NavConfig::default().band;
     g.bench_function("matched ALV home vector against the next place", |b| {
         b.iter(|| {
-            let (here, there): (Vec<_>, Vec<_>) = nav
-                .recognizer()
-                .correspondences(&features, target)
+            nav.matched_home_vector(&features, target, band, 0.5)
                 .unwrap()
-                .into_iter()
-                .unzip();
-            let pairs: Vec<(usize, usize)> = (0..here.len()).map(|i| (i, i)).collect();
-            matched_home_vector(
-                &Snapshot::new(here, 0.5),
-                &Snapshot::new(there, home_heading),
-                &pairs,
-            )
-            .unwrap()
+                .unwrap()
+        })
+    });
+    g.bench_function("scale-space home vector against the next place", |b| {
+        b.iter(|| {
+            nav.scale_home_vector(&features, target, band, 0.5)
+                .unwrap()
+                .unwrap()
         })
     });
     g.bench_function("localise among all 36 places", |b| {

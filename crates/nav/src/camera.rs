@@ -1,11 +1,14 @@
 //! How a map's panoramas were taken, as `cataglyph map build` records it in
 //! the map's provenance: the feature extractor, the data set's image geometry
 //! and the camera's height. A robot navigating the map takes its panoramas
-//! the same way, or its features will not match the signatures.
+//! the same way, or its features will not match the signatures, and keeps
+//! the features that the signatures kept (the map's duplicates rule and
+//! feature limit: [`Selection`]), so that a live snapshot and a place's are
+//! the same kind of feature set.
 
 use cataglyph_core::dataset::ImageSource;
 use cataglyph_core::geometry::ImageGeometry;
-use cataglyph_features::{DetectorKind, Extractor};
+use cataglyph_features::{DetectorKind, Extractor, Selection};
 use cataglyph_map::{MapProvenance, Provenance};
 
 use crate::{MapProblem, NavError};
@@ -13,7 +16,8 @@ use crate::{MapProblem, NavError};
 /// The camera and features of a map.
 #[derive(Debug, Clone, PartialEq)]
 pub struct MapCamera {
-    /// The extractor the signatures came from (descriptors on).
+    /// The extractor the signatures came from (descriptors on), with the
+    /// map's selection.
     pub extractor: Extractor,
     /// The image geometry of the map's panoramas, when recorded.
     pub geometry: Option<ImageGeometry>,
@@ -54,6 +58,15 @@ impl MapCamera {
                 (Some(d.geometry), d.source)
             }
         };
+        // The live panoramas keep the features that the signatures kept.
+        let duplicates = match made.duplicates {
+            None => None,
+            Some(r) => Some(r.rule().ok_or_else(|| bad("duplicates rule", &format!("{r:?}")))?),
+        };
+        let selection = Selection {
+            duplicates,
+            max_features: made.max_features,
+        };
         let camera_height = match made.camera_height {
             None => None,
             Some(h) if h.is_finite() && h > 0.0 => Some(h),
@@ -62,6 +75,7 @@ impl MapCamera {
         Ok(Self {
             extractor: Extractor {
                 descriptors: true,
+                selection,
                 ..extractor
             },
             geometry,
@@ -96,9 +110,22 @@ mod tests {
         );
         let c = MapCamera::of(&p).unwrap();
         assert_eq!(c.extractor, ex);
+        assert_eq!(c.extractor.selection, Selection::default());
         assert_eq!(c.geometry, Some(geometry));
         assert_eq!(c.camera_height, Some(1.0));
         assert_eq!(c.rendered_world(), Some("robot-lab"));
+    }
+
+    #[test]
+    fn the_recorded_selection_shapes_the_live_features() {
+        let p = Provenance::new(
+            "mser",
+            json!({"duplicates": {"angle_deg": 0.2, "scale_ratio": 1.5}, "max_features": 300}),
+        );
+        let s = MapCamera::of(&p).unwrap().extractor.selection;
+        let d = s.duplicates.unwrap();
+        assert!((d.angle - 0.2f64.to_radians()).abs() < 1e-15 && d.scale_ratio == 1.5);
+        assert_eq!(s.max_features, Some(300));
     }
 
     #[test]
@@ -111,6 +138,10 @@ mod tests {
             Provenance::new("mser", json!({"extractor": 3})),
             Provenance::new("mser", json!({"dataset": {"geometry": {"kind": "?"}}})),
             Provenance::new("mser", json!({"camera_height": -1.0})),
+            Provenance::new(
+                "mser",
+                json!({"duplicates": {"angle_deg": -1.0, "scale_ratio": 1.5}}),
+            ),
         ] {
             let e = MapCamera::of(&p).unwrap_err().to_string();
             assert_eq!(e.lines().count(), 1, "{e}");

@@ -149,6 +149,15 @@ pub enum LostReason {
     /// The compass gave no heading where one was needed.
     #[error("the compass gives no heading")]
     NoCompassHeading,
+    /// A homing leg on its own ([`crate::Navigator::home`]) ended without
+    /// arriving.
+    #[error("homing to {place} did not arrive: {why}")]
+    NotHome {
+        /// The place.
+        place: String,
+        /// How the leg ended.
+        why: String,
+    },
 }
 
 /// A setting of the loop that cannot work.

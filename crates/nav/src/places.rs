@@ -3,9 +3,12 @@
 
 use std::collections::HashMap;
 
-use cataglyph_core::{Bearing, PlaceId, Pose2};
+use cataglyph_core::{Bearing, Feature, PlaceId, Pose2};
+use cataglyph_homing::{
+    matched_home_vector, scale_home_vector, ElevationBand, HomeVector, ScaledPair, Snapshot,
+};
 use cataglyph_localize::vocabulary::{Vocabulary, FORMAT};
-use cataglyph_localize::{PlaceRecognizer, RecognizerConfig};
+use cataglyph_localize::{LandmarkPair, PlaceRecognizer, RecognizerConfig};
 use cataglyph_map::Map;
 use cataglyph_planner::Planner;
 
@@ -122,5 +125,71 @@ impl NavMap {
     /// The places joined to `id` by an edge, ascending (the planner's graph).
     pub fn neighbours(&self, id: PlaceId) -> Vec<PlaceId> {
         self.planner.neighbours(id)
+    }
+
+    /// The landmarks that `features` (a live panorama, with descriptors)
+    /// share with the place `to`, those in `band` on both sides; empty for
+    /// an unknown place or a panorama without descriptors.
+    pub fn shared_landmarks(
+        &self,
+        features: &[Feature],
+        to: PlaceId,
+        band: ElevationBand,
+    ) -> Result<Vec<LandmarkPair>, NavError> {
+        Ok(self
+            .recognizer
+            .correspondences(features, to)?
+            .into_iter()
+            .filter(|p| band.contains(&p.query) && band.contains(&p.place))
+            .collect())
+    }
+
+    /// The ALV home vector over the landmarks shared with the place `to`
+    /// ([`cataglyph_homing::matched_home_vector`]), in the compass frame, for
+    /// a panorama taken at compass heading `compass`; `None` without a shared
+    /// landmark.
+    pub fn matched_home_vector(
+        &self,
+        features: &[Feature],
+        to: PlaceId,
+        band: ElevationBand,
+        compass: f64,
+    ) -> Result<Option<HomeVector>, NavError> {
+        let place = self.place(to).ok_or(MapProblem::NoPlaceId(to))?;
+        let (here, there): (Vec<Bearing>, Vec<Bearing>) = self
+            .shared_landmarks(features, to, band)?
+            .into_iter()
+            .map(|p| (p.query, p.place))
+            .unzip();
+        let pairs: Vec<(usize, usize)> = (0..here.len()).map(|i| (i, i)).collect();
+        Ok(matched_home_vector(
+            &Snapshot::new(here, compass),
+            &Snapshot::new(there, place.compass),
+            &pairs,
+        )
+        .ok())
+    }
+
+    /// The scale-space home vector towards the place `to`
+    /// ([`cataglyph_homing::scale_home_vector`]) over the shared landmarks,
+    /// turned into the compass frame by `compass` (the direction itself needs
+    /// no compass); `None` without a shared landmark that has a size.
+    pub fn scale_home_vector(
+        &self,
+        features: &[Feature],
+        to: PlaceId,
+        band: ElevationBand,
+        compass: f64,
+    ) -> Result<Option<HomeVector>, NavError> {
+        let pairs: Vec<ScaledPair> = self
+            .shared_landmarks(features, to, band)?
+            .into_iter()
+            .map(|p| ScaledPair {
+                bearing: p.query,
+                current_scale: p.query_scale,
+                home_scale: p.place_scale,
+            })
+            .collect();
+        Ok(scale_home_vector(&pairs).ok().map(|v| v.rotated(compass)))
     }
 }

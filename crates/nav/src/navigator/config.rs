@@ -3,50 +3,10 @@
 
 use std::time::Duration;
 
-use cataglyph_homing::ElevationBand;
-use serde::Serialize;
+use cataglyph_homing::{ElevationBand, HomingSignal};
 
 use crate::motion::DriveConfig;
 use crate::{ConfigProblem, NavError};
-
-/// What gives a leg its direction and says "arrived".
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize)]
-#[serde(rename_all = "snake_case")]
-pub enum HomingSignal {
-    /// The paper: the ALV home vector (Eq. 5) of the band's features,
-    /// compass-aligned; arrival when the step, halved each time the home
-    /// vector turns back, falls below the arrival step.
-    Alv,
-    /// The ALV over corresponding landmarks only
-    /// ([`cataglyph_homing::matched_home_vector`]): the band's features of the
-    /// panorama that match (ratio test, mutual) the target's signature, and
-    /// the features they match, compass-aligned; the same arrival as the ALV.
-    /// A view without a correspondence follows the paper's empty-projection
-    /// rule.
-    AlvMatched,
-    /// The direction towards the target place from the essential matrix of
-    /// the panorama against the target's signature (what localisation
-    /// computes anyway); arrival when the median parallax of the matches
-    /// falls below the arrival parallax, i.e. the two panoramas were taken
-    /// at one place. A step without a verified match falls back to the ALV.
-    #[default]
-    Essential,
-}
-
-impl std::str::FromStr for HomingSignal {
-    type Err = String;
-
-    fn from_str(s: &str) -> Result<Self, String> {
-        match s {
-            "alv" => Ok(Self::Alv),
-            "alv-matched" => Ok(Self::AlvMatched),
-            "essential" => Ok(Self::Essential),
-            _ => Err(format!(
-                "homing signal '{s}': expected alv, alv-matched or essential"
-            )),
-        }
-    }
-}
 
 /// Settings of the loop.
 #[derive(Debug, Clone, Copy, PartialEq)]

@@ -36,10 +36,11 @@ mod config;
 mod report;
 mod step;
 
-pub use config::{HomingSignal, NavConfig};
+pub use cataglyph_homing::HomingSignal;
+pub use config::NavConfig;
 pub use report::{LegReport, NavEvent, NavFailure, NavReport};
 
-use step::{Decision, Leg, Move, Signal, StepInput, StepSource};
+use step::{for_leg, Decision, Leg, Move, StepInput};
 
 use crate::motion::{drive, turn, DriveOutcome};
 use crate::{LostReason, MapProblem, NavError, NavMap, Observation, PanoramaSource};
@@ -64,6 +65,15 @@ struct Arrival {
     step: f64,
     /// The parallax below which it has arrived, radians.
     parallax: f64,
+}
+
+/// What a run does.
+#[derive(Debug, Clone, Copy)]
+enum Task {
+    /// Localise, plan, home node to node to the goal.
+    Navigate,
+    /// One homing leg to the place, from where the robot stands.
+    Home,
 }
 
 /// How a leg ended, when it did not end in an error.
@@ -117,6 +127,30 @@ impl<'m> Navigator<'m> {
         goal: PlaceId,
         observer: Option<Observer<'r>>,
     ) -> Result<NavReport, NavFailure> {
+        self.execute(robot, goal, observer, Task::Navigate).await
+    }
+
+    /// Homes `robot` to the place `to` from where it stands: one leg by the
+    /// homing signal alone, without localising first (and confirmed only
+    /// when [`NavConfig::confirm`] is on). The catchment of a place is
+    /// measured with it. A leg that does not arrive is
+    /// [`LostReason::NotHome`]; either way the robot has been sent STOP.
+    pub async fn home<'r>(
+        &self,
+        robot: Robot<'_>,
+        to: PlaceId,
+        observer: Option<Observer<'r>>,
+    ) -> Result<NavReport, NavFailure> {
+        self.execute(robot, to, observer, Task::Home).await
+    }
+
+    async fn execute<'r>(
+        &self,
+        robot: Robot<'_>,
+        goal: PlaceId,
+        observer: Option<Observer<'r>>,
+        task: Task,
+    ) -> Result<NavReport, NavFailure> {
         let mut run = Run {
             robot,
             observer,
@@ -127,7 +161,10 @@ impl<'m> Navigator<'m> {
             rng: ChaCha8Rng::seed_from_u64(self.config.seed),
             started: Instant::now(),
         };
-        let result = self.run(&mut run, goal).await;
+        let result = match task {
+            Task::Navigate => self.run(&mut run, goal).await,
+            Task::Home => self.home_leg(&mut run, goal).await,
+        };
         // Whatever happened, the robot stands still afterwards.
         let stopped = run.robot.base.stop().await;
         run.report.seconds = run.started.elapsed().as_secs_f64();
@@ -147,6 +184,25 @@ impl<'m> Navigator<'m> {
                     report: Box::new(run.report),
                 })
             }
+        }
+    }
+
+    async fn home_leg(&self, run: &mut Run<'_, '_>, to: PlaceId) -> Result<(), NavError> {
+        if self.map.place(to).is_none() {
+            return Err(MapProblem::NoPlaceId(to).into());
+        }
+        match self.leg(run, None, to, self.arrival(to, to)).await? {
+            LegEnd::Arrived => Ok(()),
+            _ => Err(LostReason::NotHome {
+                place: self.name(to),
+                why: run
+                    .report
+                    .legs
+                    .last()
+                    .and_then(|l| l.failure.clone())
+                    .unwrap_or_else(|| "no arrival".into()),
+            }
+            .into()),
         }
     }
 
@@ -287,7 +343,7 @@ impl<'m> Navigator<'m> {
             return Err(MapProblem::NoFeatureInBand(target.name.clone()).into());
         }
         run.report.path.push(target.name.clone());
-        let mut source = Signal::for_leg(
+        let mut source = for_leg(
             self.config.signal,
             Leg {
                 map: self.map,
@@ -350,7 +406,10 @@ impl<'m> Navigator<'m> {
                     step_length /= 2.0;
                 }
                 if step_length < arrival.step {
-                    break None;
+                    if source.arrives_by_step() {
+                        break None;
+                    }
+                    step_length = step_length.max(arrival.step / 2.0);
                 }
             }
             turn(
@@ -470,13 +529,5 @@ mod tests {
             let e = c.check().unwrap_err();
             assert!(matches!(e, NavError::Config(_)), "{e}");
         }
-    }
-
-    #[test]
-    fn homing_signals_parse() {
-        assert_eq!("alv".parse(), Ok(HomingSignal::Alv));
-        assert_eq!("essential".parse(), Ok(HomingSignal::Essential));
-        assert_eq!("alv-matched".parse(), Ok(HomingSignal::AlvMatched));
-        assert!("compass".parse::<HomingSignal>().is_err());
     }
 }

@@ -1,14 +1,25 @@
 //! One step of a leg, by a homing signal. Each signal is a type behind
-//! [`StepSource`] ([`AlvStep`], [`AlvMatchedStep`], [`EssentialStep`]) and [`Signal`] picks one
-//! for a leg, so that a new signal is a new type here and a line in
-//! [`Signal::for_leg`]: the loop around them (turning, driving, halving the
-//! step, arrival by step length, events) does not change.
+//! [`StepSource`] ([`AlvStep`], [`SharedLandmarkStep`] for the matched ALV
+//! and scale space, [`EssentialStep`]) and [`for_leg`] picks one for a leg,
+//! so that a new signal is a new type here and a line in [`for_leg`]: the
+//! loop around them (turning, driving, halving the
+//! step, events) does not change.
+//!
+//! Arrival, per signal:
+//! - the ALV (the paper's rule): the step, halved whenever the home vector
+//!   turns back, falls below the arrival step;
+//! - the essential matrix: the verified matches show no parallax (below the
+//!   arrival parallax), or the ALV's rule;
+//! - the matched ALV and scale space: the verified matches show no parallax;
+//!   the halved step stops at half the arrival step instead of ending the
+//!   leg, so that a reversal far from the place is not an arrival.
 
 use cataglyph_core::angle::wrap_pi;
-use cataglyph_core::{Bearing, Feature, PlaceId};
+use cataglyph_core::{Feature, PlaceId};
 use cataglyph_homing::{
-    matched_home_vector, ElevationBand, HomingController, HomingFailure, Snapshot, Step, StepKind,
+    ElevationBand, HomingController, HomingFailure, Snapshot, Step, StepKind,
 };
+use cataglyph_localize::Hypothesis;
 use rand_chacha::ChaCha8Rng;
 
 use super::HomingSignal;
@@ -73,6 +84,10 @@ pub(super) enum Decision {
 pub(super) trait StepSource {
     /// Whether its panoramas need descriptors.
     fn needs_descriptors(&self) -> bool;
+    /// Whether the halved step falling below the arrival step is an arrival
+    /// (the ALV's rule); otherwise the step stops halving at half the arrival
+    /// step and only the signal says "arrived".
+    fn arrives_by_step(&self) -> bool;
     /// The next step from what the robot sees now.
     fn step(&mut self, input: StepInput<'_>) -> Result<Decision, NavError>;
 }
@@ -100,6 +115,10 @@ impl AlvStep {
 impl StepSource for AlvStep {
     fn needs_descriptors(&self) -> bool {
         false
+    }
+
+    fn arrives_by_step(&self) -> bool {
+        true
     }
 
     fn step(&mut self, input: StepInput<'_>) -> Result<Decision, NavError> {
@@ -135,25 +154,36 @@ impl<'m> EssentialStep<'m> {
     }
 }
 
+/// The best verified match of `features` against the place `to`, if any.
+fn verify(map: &NavMap, features: &[Feature], to: PlaceId) -> Result<Option<Hypothesis>, NavError> {
+    Ok(map
+        .recognizer()
+        .localize_among(features, &[to])?
+        .hypotheses
+        .into_iter()
+        .next())
+}
+
+/// At the place nearly every match is explained without a baseline; a few
+/// far features seen without parallax are not an arrival.
+fn at_place(h: &Hypothesis, arrival_parallax: f64) -> bool {
+    h.parallax < arrival_parallax && 2 * h.inliers >= h.matches
+}
+
 impl StepSource for EssentialStep<'_> {
     fn needs_descriptors(&self) -> bool {
         true
     }
 
+    fn arrives_by_step(&self) -> bool {
+        true
+    }
+
     fn step(&mut self, input: StepInput<'_>) -> Result<Decision, NavError> {
-        let verified = self
-            .map
-            .recognizer()
-            .localize_among(input.features, &[self.to])?
-            .hypotheses
-            .into_iter()
-            .next();
-        let Some(h) = verified else {
+        let Some(h) = verify(self.map, input.features, self.to)? else {
             return self.fallback.step(input);
         };
-        // At the place nearly every match is explained without a baseline; a
-        // few far features seen without parallax are not an arrival.
-        if h.parallax < self.arrival_parallax && 2 * h.inliers >= h.matches {
+        if at_place(&h, self.arrival_parallax) {
             return Ok(Decision::Arrived);
         }
         Ok(Decision::Move(Move {
@@ -167,42 +197,50 @@ impl StepSource for EssentialStep<'_> {
     }
 }
 
-/// The ALV over the landmarks the panorama shares with the target's
-/// signature ([`cataglyph_homing::matched_home_vector`]): the same landmarks
-/// on both sides, so that the home vector descends a convex function whose
-/// minimum is the place. Steps and arrival as the ALV's; a view without a
-/// correspondence follows the paper's empty-projection rule.
-pub(super) struct AlvMatchedStep<'m> {
+/// A signal over the landmarks the panorama shares with the target's
+/// signature: the matched ALV ([`NavMap::matched_home_vector`]: the same
+/// landmarks on both sides, so that the home vector descends a convex
+/// function whose minimum is the place) or scale space
+/// ([`NavMap::scale_home_vector`]). Arrival when the verified matches show
+/// no parallax; a view without a shared landmark follows the paper's
+/// empty-projection rule.
+pub(super) struct SharedLandmarkStep<'m> {
     map: &'m NavMap,
     to: PlaceId,
     band: ElevationBand,
-    /// The compass heading the target's panorama was taken at.
-    home_heading: f64,
+    arrival_parallax: f64,
+    signal: HomingSignal,
     controller: HomingController,
 }
 
-impl StepSource for AlvMatchedStep<'_> {
+impl StepSource for SharedLandmarkStep<'_> {
     fn needs_descriptors(&self) -> bool {
         true
     }
 
+    fn arrives_by_step(&self) -> bool {
+        false
+    }
+
     fn step(&mut self, input: StepInput<'_>) -> Result<Decision, NavError> {
-        let (here, there): (Vec<Bearing>, Vec<Bearing>) = self
-            .map
-            .recognizer()
-            .correspondences(input.features, self.to)?
-            .into_iter()
-            .filter(|(q, p)| self.band.contains(q) && self.band.contains(p))
-            .unzip();
-        let pairs: Vec<(usize, usize)> = (0..here.len()).map(|i| (i, i)).collect();
-        let vector = matched_home_vector(
-            &Snapshot::new(here, input.compass),
-            &Snapshot::new(there, self.home_heading),
-            &pairs,
-        )
-        .ok();
+        let verified = verify(self.map, input.features, self.to)?;
+        if verified
+            .as_ref()
+            .is_some_and(|h| at_place(h, self.arrival_parallax))
+        {
+            return Ok(Decision::Arrived);
+        }
+        let (map, features, to, band, compass) =
+            (self.map, input.features, self.to, self.band, input.compass);
+        let vector = match self.signal {
+            HomingSignal::Scale => map.scale_home_vector(features, to, band, compass)?,
+            _ => map.matched_home_vector(features, to, band, compass)?,
+        };
         match self.controller.step_from(vector, input.rng) {
-            Ok(s) => Ok(Decision::Move(Move::of_alv(s, HomingSignal::AlvMatched))),
+            Ok(s) => Ok(Decision::Move(Move {
+                parallax: verified.map(|h| h.parallax),
+                ..Move::of_alv(s, self.signal)
+            })),
             Err(e) => Ok(Decision::Fail(e.to_string())),
         }
     }
@@ -226,54 +264,24 @@ pub(super) struct Leg<'m, 'a> {
     pub max_empty_in_row: u32,
 }
 
-/// The step source of one leg, by the configured signal.
-pub(super) enum Signal<'m> {
-    /// [`AlvStep`].
-    Alv(AlvStep),
-    /// [`EssentialStep`].
-    Essential(EssentialStep<'m>),
-    /// [`AlvMatchedStep`].
-    AlvMatched(AlvMatchedStep<'m>),
-}
-
-impl<'m> Signal<'m> {
-    /// The source of `signal` for `leg`.
-    pub fn for_leg(signal: HomingSignal, leg: Leg<'m, '_>) -> Self {
-        let home_heading = leg.home.heading;
-        let alv = AlvStep::new(leg.home, leg.place, leg.max_empty_in_row);
-        match signal {
-            HomingSignal::Alv => Self::Alv(alv),
-            HomingSignal::AlvMatched => Self::AlvMatched(AlvMatchedStep {
-                map: leg.map,
-                to: leg.to,
-                band: leg.band,
-                home_heading,
-                controller: HomingController::new(leg.max_empty_in_row),
-            }),
-            HomingSignal::Essential => Self::Essential(EssentialStep::new(
-                leg.map,
-                leg.to,
-                leg.arrival_parallax,
-                alv,
-            )),
-        }
-    }
-}
-
-impl StepSource for Signal<'_> {
-    fn needs_descriptors(&self) -> bool {
-        match self {
-            Self::Alv(s) => s.needs_descriptors(),
-            Self::Essential(s) => s.needs_descriptors(),
-            Self::AlvMatched(s) => s.needs_descriptors(),
-        }
-    }
-
-    fn step(&mut self, input: StepInput<'_>) -> Result<Decision, NavError> {
-        match self {
-            Self::Alv(s) => s.step(input),
-            Self::Essential(s) => s.step(input),
-            Self::AlvMatched(s) => s.step(input),
-        }
+/// The step source of `signal` for `leg`.
+pub(super) fn for_leg<'m>(signal: HomingSignal, leg: Leg<'m, '_>) -> Box<dyn StepSource + 'm> {
+    let alv = AlvStep::new(leg.home, leg.place, leg.max_empty_in_row);
+    match signal {
+        HomingSignal::Alv => Box::new(alv),
+        HomingSignal::AlvMatched | HomingSignal::Scale => Box::new(SharedLandmarkStep {
+            map: leg.map,
+            to: leg.to,
+            band: leg.band,
+            arrival_parallax: leg.arrival_parallax,
+            signal,
+            controller: HomingController::new(leg.max_empty_in_row),
+        }),
+        HomingSignal::Essential => Box::new(EssentialStep::new(
+            leg.map,
+            leg.to,
+            leg.arrival_parallax,
+            alv,
+        )),
     }
 }
