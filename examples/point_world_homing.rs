@@ -3,15 +3,16 @@
 //!
 //! ```sh
 //! cargo run --release --example point_world_homing -- --noise 0.02 --seed 5
+//! cargo run --release --example point_world_homing -- --occlusion 0.5 --signal alv-matched
 //! ```
 use anyhow::Result;
 use cataglyph_core::Pose2;
-use cataglyph_pointworld::{run_homing, PointWorld, SimConfig};
+use cataglyph_pointworld::{run_homing, PointSignal, PointWorld, SimConfig};
 use clap::Parser;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 
-/// One ALV homing run from (0.5, 0.5) to the far corner of the paper's room.
+/// One homing run from (0.5, 0.5) to the far corner of the paper's room.
 #[derive(Parser)]
 struct Args {
     /// Noise on feature positions, metres.
@@ -23,6 +24,10 @@ struct Args {
     /// Seed of the world and the disturbances.
     #[arg(long, default_value = "1")]
     seed: u64,
+    /// What to home by: alv, or alv-matched (the ALV over the landmarks shared
+    /// with the goal's snapshot).
+    #[arg(long, default_value = "alv")]
+    signal: PointSignal,
 }
 
 fn main() -> Result<()> {
@@ -30,6 +35,7 @@ fn main() -> Result<()> {
     let config = SimConfig {
         noise: args.noise,
         occlusion: args.occlusion,
+        signal: args.signal,
         ..SimConfig::paper()
     };
     config.validate()?;

@@ -5,7 +5,7 @@ use std::path::PathBuf;
 use anyhow::{bail, Context, Result};
 use cataglyph_app::plot::trajectories_svg;
 use cataglyph_pointworld::experiments::{markdown_table, run_paper};
-use cataglyph_pointworld::{run_batch, run_random, BatchSummary, SimConfig};
+use cataglyph_pointworld::{run_batch, run_random, BatchSummary, PointSignal, SimConfig};
 use clap::{Args, Subcommand};
 use indicatif::{ProgressBar, ProgressStyle};
 
@@ -20,8 +20,13 @@ pub enum SimCommand {
         world: WorldArgs,
         #[command(flatten)]
         batch: BatchArgs,
+        /// What the robot homes by: alv (the paper's ALV of everything seen) or
+        /// alv-matched (the ALV over the landmarks shared with the goal's snapshot).
+        #[arg(long, default_value = "alv")]
+        signal: PointSignal,
     },
-    /// Every experiment of Section 4.1, with the paper's figure beside each measured one.
+    /// Every experiment of Section 4.1, with the paper's figure beside each measured one,
+    /// measured with the ALV and with the ALV over matched landmarks (alv-matched).
     ///
     /// Example: cataglyph sim paper --runs 200 --seed 1 --json
     #[command(allow_negative_numbers = true)]
@@ -149,7 +154,17 @@ impl WorldArgs {
 
 pub fn run(cmd: SimCommand) -> Result<()> {
     match cmd {
-        SimCommand::Homing { world, batch } => homing(&world.config()?, &batch),
+        SimCommand::Homing {
+            world,
+            batch,
+            signal,
+        } => homing(
+            &SimConfig {
+                signal,
+                ..world.config()?
+            },
+            &batch,
+        ),
         SimCommand::Paper { world, batch } => paper(&world.config()?, &batch),
     }
 }
@@ -173,6 +188,7 @@ fn homing(config: &SimConfig, batch: &BatchArgs) -> Result<()> {
     } = run_batch(config, batch.runs, batch.seed);
     if batch.json {
         let v = serde_json::json!({
+            "signal": config.signal,
             "runs": runs,
             "successes": successes,
             "success_rate": success_rate,
@@ -190,6 +206,7 @@ fn homing(config: &SimConfig, batch: &BatchArgs) -> Result<()> {
         println!("{}", serde_json::to_string_pretty(&v)?);
     } else {
         let opt = |v: Option<f64>, d: usize| v.map_or("-".into(), |x| format!("{x:.d$}"));
+        println!("signal:          {}", config.signal);
         println!("runs:            {runs} (seed {})", batch.seed);
         println!(
             "success rate:    {:.1} % ({successes}/{runs})",
@@ -226,7 +243,7 @@ fn paper(config: &SimConfig, batch: &BatchArgs) -> Result<()> {
     plot(config, batch)
 }
 
-/// The first six runs of the batch, recorded and drawn.
+/// The first six runs of the batch (homed by `config.signal`), recorded and drawn.
 fn plot(config: &SimConfig, batch: &BatchArgs) -> Result<()> {
     let Some(path) = &batch.plot else {
         return Ok(());

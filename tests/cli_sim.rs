@@ -14,6 +14,8 @@ fn bad_input_is_one_clear_line_and_a_failure() {
         (&["sim", "paper", "--runs", "0"], "runs"),
         (&["sim", "homing", "--preset", "kitchen"], "unknown preset"),
         (&["sim", "homing", "--walls", "7"], "walls"),
+        (&["sim", "homing", "--signal", "matched"], "unknown signal"),
+        (&["sim", "homing", "--signal", "scale"], "scale"),
         (&["sim", "homing", "--noise", "-1"], "noise"),
         (&["sim", "homing", "--features", "many"], "whole number"),
         (&["sim", "homing", "--width", "nan"], "width"),
@@ -43,6 +45,23 @@ fn homing_json_reports_the_batch() {
     assert_eq!(v["success_rate"], 1.0);
     assert!(v["mean_steps"].as_f64().unwrap() > 1.0);
     assert!(v["mean_path_ratio"].as_f64().unwrap() >= 0.9);
+    assert_eq!(v["signal"], "alv");
+    // The same batch by the matched ALV.
+    let out = cataglyph(&[
+        "sim",
+        "homing",
+        "--runs",
+        "20",
+        "--seed",
+        "3",
+        "--signal",
+        "alv-matched",
+        "--json",
+    ]);
+    assert!(out.status.success());
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(v["signal"], "alv-matched");
+    assert_eq!(v["success_rate"], 1.0);
 }
 
 #[test]

@@ -1,12 +1,84 @@
+use cataglyph_homing::HomingSignal;
 use serde::{Deserialize, Serialize};
 
 /// The names of the shipped presets.
 pub const PRESETS: &[&str] = &["paper"];
 
-/// A parameter outside its range, or an unknown preset.
+/// A parameter outside its range, an unknown preset or an unknown signal.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 #[error("{0}")]
 pub struct ConfigError(pub String);
+
+/// What the robot homes by in the point world: the signals of
+/// [`HomingSignal`] that need nothing but bearings and landmark identities.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum PointSignal {
+    /// The paper: the ALV home vector (Eq. 5) of everything each projection
+    /// holds against everything the goal's snapshot holds.
+    #[default]
+    Alv,
+    /// The ALV over corresponding landmarks only
+    /// ([`cataglyph_homing::matched_home_vector`]): the features of the
+    /// current projection and of the goal's snapshot that are the same world
+    /// feature (extra random features correspond to nothing). A projection
+    /// sharing no feature with the goal's snapshot counts as an empty one.
+    AlvMatched,
+}
+
+impl PointSignal {
+    /// Every signal, in the order of the tables.
+    pub const ALL: [PointSignal; 2] = [PointSignal::Alv, PointSignal::AlvMatched];
+
+    /// Its name on the command line and in JSON: the homing crate's name of
+    /// the same signal.
+    pub fn name(self) -> &'static str {
+        HomingSignal::from(self).name()
+    }
+
+    /// Its name in captions.
+    pub fn label(self) -> &'static str {
+        match self {
+            Self::Alv => "ALV",
+            Self::AlvMatched => "matched ALV",
+        }
+    }
+}
+
+impl From<PointSignal> for HomingSignal {
+    fn from(signal: PointSignal) -> Self {
+        match signal {
+            PointSignal::Alv => HomingSignal::Alv,
+            PointSignal::AlvMatched => HomingSignal::AlvMatched,
+        }
+    }
+}
+
+impl std::fmt::Display for PointSignal {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+impl std::str::FromStr for PointSignal {
+    type Err = ConfigError;
+
+    fn from_str(s: &str) -> Result<Self, ConfigError> {
+        Self::ALL
+            .into_iter()
+            .find(|signal| signal.name() == s)
+            .ok_or_else(|| {
+                let known: Vec<&str> = Self::ALL.iter().map(|signal| signal.name()).collect();
+                let known = known.join(", ");
+                ConfigError(match s.parse::<HomingSignal>() {
+                    Ok(_) => format!(
+                        "signal '{s}' needs more than the point world's bearings (known: {known})"
+                    ),
+                    Err(_) => format!("unknown signal '{s}' (known: {known})"),
+                })
+            })
+    }
+}
 
 /// Everything a point-world homing run depends on. Lengths in metres, angles in
 /// radians, fractions in `0..=1`.
@@ -46,11 +118,14 @@ pub struct SimConfig {
     pub max_empty_in_row: u32,
     /// Failure limit 3: the path may be at most this many times the straight distance.
     pub max_path_ratio: f64,
+    /// What the robot homes by.
+    #[serde(default)]
+    pub signal: PointSignal,
 }
 
 impl SimConfig {
-    /// The preset `paper`: the room and robot of the Section 4.1 reproduction.
-    /// `docs/simulation.md` says why each value.
+    /// The preset `paper`: the room and robot of the Section 4.1 reproduction,
+    /// homing by the paper's ALV. `docs/simulation.md` says why each value.
     pub fn paper() -> Self {
         Self {
             width: 4.0,
@@ -70,6 +145,7 @@ impl SimConfig {
             max_steps: 2000,
             max_empty_in_row: 5,
             max_path_ratio: 10.0,
+            signal: PointSignal::Alv,
         }
     }
 
@@ -173,6 +249,23 @@ mod tests {
             .unwrap_err()
             .0
             .contains("unknown preset"));
+    }
+
+    #[test]
+    fn signals_parse_by_name() {
+        for signal in PointSignal::ALL {
+            assert_eq!(signal.name().parse(), Ok(signal));
+            assert_eq!(signal.to_string(), signal.name());
+            assert_eq!(HomingSignal::from(signal).name(), signal.name());
+        }
+        let e = "matched".parse::<PointSignal>().unwrap_err();
+        assert_eq!(e.0, "unknown signal 'matched' (known: alv, alv-matched)");
+        let e = "scale".parse::<PointSignal>().unwrap_err();
+        assert_eq!(
+            e.0,
+            "signal 'scale' needs more than the point world's bearings (known: alv, alv-matched)"
+        );
+        assert_eq!(SimConfig::paper().signal, PointSignal::Alv);
     }
 
     #[test]

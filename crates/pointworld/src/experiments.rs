@@ -1,11 +1,13 @@
 //! The experiments of the paper's Section 4.1, each a sweep of one parameter of a
-//! base configuration, with the paper's figure beside each measured one.
+//! base configuration, with the paper's figure beside each measured one; each
+//! condition is measured with the paper's ALV and with the ALV over matched
+//! landmarks.
 
 use std::fmt::Write;
 
 use serde::{Deserialize, Serialize};
 
-use crate::{run_batch, BatchSummary, SimConfig};
+use crate::{run_batch, BatchSummary, PointSignal, SimConfig};
 
 /// Which parameter an experiment sweeps.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -106,30 +108,55 @@ pub fn paper_conditions() -> Vec<Condition> {
     v
 }
 
-/// One measured row of the paper's experiments.
+/// What one signal measured under one condition.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct SignalFigures {
+    /// Measured share of successful runs, 0..1.
+    pub success_rate: f64,
+    /// Mean steps of the successful runs.
+    pub mean_steps: Option<f64>,
+    /// Mean path ratio of the successful runs.
+    pub mean_path_ratio: Option<f64>,
+}
+
+impl From<&BatchSummary> for SignalFigures {
+    fn from(s: &BatchSummary) -> Self {
+        Self {
+            success_rate: s.success_rate,
+            mean_steps: s.mean_steps,
+            mean_path_ratio: s.mean_path_ratio,
+        }
+    }
+}
+
+/// One measured row of the paper's experiments: the paper's ALV
+/// ([`PointSignal::Alv`]) in the top-level figures, the matched ALV beside it.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct PaperRow {
     /// The parameter swept.
     pub experiment: Experiment,
     /// Its value (metres, fraction or count).
     pub value: f64,
-    /// Measured share of successful runs, 0..1.
+    /// The ALV's measured share of successful runs, 0..1.
     pub success_rate: f64,
-    /// Number of runs.
+    /// Number of runs (per signal).
     pub runs: usize,
-    /// Mean steps of the successful runs.
+    /// The ALV's mean steps of the successful runs.
     pub mean_steps: Option<f64>,
-    /// Mean path ratio of the successful runs.
+    /// The ALV's mean path ratio of the successful runs.
     pub mean_path_ratio: Option<f64>,
     /// The paper's success rate, 0..1, where it gives one.
     pub paper: Option<f64>,
+    /// The same runs (worlds, starts, goals) homed by [`PointSignal::AlvMatched`].
+    pub alv_matched: SignalFigures,
     /// The paper's wording.
     #[serde(skip)]
     pub paper_text: &'static str,
 }
 
-/// Runs every condition of `paper_conditions` on `base`, `runs` runs each;
-/// `progress(done, total)` is called after each condition.
+/// Runs every condition of `paper_conditions` on `base`, `runs` runs each with
+/// either signal (whatever `base.signal` says); `progress(done, total)` is
+/// called after each condition.
 pub fn run_paper(
     base: &SimConfig,
     runs: usize,
@@ -142,32 +169,37 @@ pub fn run_paper(
         .into_iter()
         .enumerate()
         .map(|(i, c)| {
-            let BatchSummary {
-                success_rate,
-                mean_steps,
-                mean_path_ratio,
-                runs,
-                ..
-            } = run_batch(&c.experiment.apply(base, c.value), runs, seed);
+            let config = c.experiment.apply(base, c.value);
+            let batch = |signal| {
+                let config = SimConfig {
+                    signal,
+                    ..config.clone()
+                };
+                run_batch(&config, runs, seed)
+            };
+            let alv = batch(PointSignal::Alv);
+            let matched = batch(PointSignal::AlvMatched);
             progress(i + 1, total);
             PaperRow {
                 experiment: c.experiment,
                 value: c.value,
-                success_rate,
-                runs,
-                mean_steps,
-                mean_path_ratio,
+                success_rate: alv.success_rate,
+                runs: alv.runs,
+                mean_steps: alv.mean_steps,
+                mean_path_ratio: alv.mean_path_ratio,
                 paper: c.paper,
+                alv_matched: SignalFigures::from(&matched),
                 paper_text: c.paper_text,
             }
         })
         .collect()
 }
 
-/// The rows as a Markdown table: measured success beside the paper's.
+/// The rows as a Markdown table: the ALV's measured success, the matched
+/// ALV's beside it, and the paper's; mean steps and path ratio are the ALV's.
 pub fn markdown_table(rows: &[PaperRow]) -> String {
     let mut s = String::from(
-        "| experiment | value | success % | paper % | runs | mean steps | path ratio |\n|---|---:|---:|---|---:|---:|---:|\n",
+        "| experiment | value | success % | alv-matched % | paper % | runs | mean steps | path ratio |\n|---|---:|---:|---:|---|---:|---:|---:|\n",
     );
     let opt =
         |v: Option<f64>, digits: usize| v.map_or("-".to_string(), |x| format!("{x:.digits$}"));
@@ -179,10 +211,11 @@ pub fn markdown_table(rows: &[PaperRow]) -> String {
         };
         let _ = writeln!(
             s,
-            "| {} | {} | {:.1} | {} | {} | {} | {} |",
+            "| {} | {} | {:.1} | {:.1} | {} | {} | {} | {} |",
             r.experiment.name(),
             value,
             r.success_rate * 100.0,
+            r.alv_matched.success_rate * 100.0,
             if r.paper_text.is_empty() {
                 "-"
             } else {
@@ -223,5 +256,36 @@ mod tests {
                 .validate()
                 .unwrap();
         }
+    }
+
+    #[test]
+    fn the_table_shows_both_signals_beside_the_paper() {
+        let figures = |success_rate| SignalFigures {
+            success_rate,
+            mean_steps: Some(190.6),
+            mean_path_ratio: Some(2.171),
+        };
+        let alv = figures(0.165);
+        let row = PaperRow {
+            experiment: Experiment::Occlusion,
+            value: 0.5,
+            success_rate: alv.success_rate,
+            runs: 200,
+            mean_steps: alv.mean_steps,
+            mean_path_ratio: alv.mean_path_ratio,
+            paper: Some(0.85),
+            alv_matched: figures(1.0),
+            paper_text: "85",
+        };
+        let table = markdown_table(&[row]);
+        let lines: Vec<&str> = table.lines().collect();
+        assert_eq!(
+            lines[0],
+            "| experiment | value | success % | alv-matched % | paper % | runs | mean steps | path ratio |"
+        );
+        assert_eq!(
+            lines[2],
+            "| occlusion | 50 % | 16.5 | 100.0 | 85 | 200 | 191 | 2.17 |"
+        );
     }
 }

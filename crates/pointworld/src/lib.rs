@@ -8,13 +8,18 @@
 //! every projection the disturbances of the paper are applied afresh: Gaussian
 //! noise on the feature positions, random removal of a fraction (occlusion), and
 //! extra features at random places on the same walls.
+//!
+//! The robot homes by one of two [`PointSignal`]s: the paper's ALV over
+//! everything it sees, or the ALV over the landmarks that the current view and
+//! the goal's snapshot share ([`PointWorld::project_identified`] says which world
+//! feature each bearing came from; extra features are nobody's).
 #![deny(missing_docs)]
 
 mod config;
 pub mod experiments;
 mod run;
 
-pub use config::{ConfigError, SimConfig, PRESETS};
+pub use config::{ConfigError, PointSignal, SimConfig, PRESETS};
 pub use run::{run_batch, run_homing, run_random, BatchSummary, RunFailure, RunOutcome};
 
 use cataglyph_core::{Bearing, Pose2};
@@ -114,42 +119,70 @@ impl PointWorld {
 
     /// What the robot at `pose` sees: the bearings (robot frame) of the features
     /// inside the camera's vertical field of view, after the disturbances of
-    /// `config` are applied afresh.
+    /// `config` are applied afresh. The bearings of [`project_identified`](Self::project_identified).
     pub fn project<R: Rng + ?Sized>(
         &self,
         pose: &Pose2,
         config: &SimConfig,
         rng: &mut R,
     ) -> Vec<Bearing> {
+        self.project_identified(pose, config, rng).bearings
+    }
+
+    /// [`project`](Self::project), with the world feature each bearing came
+    /// from: the same disturbances, drawn from `rng` in the same order.
+    pub fn project_identified<R: Rng + ?Sized>(
+        &self,
+        pose: &Pose2,
+        config: &SimConfig,
+        rng: &mut R,
+    ) -> Projection {
         let eye = Vector3::new(pose.x, pose.y, config.camera_height);
         let noise = (config.noise > 0.0).then(|| {
             Normal::new(0.0, config.noise).expect("noise sigma validated finite and >= 0")
         });
         let half_fov = 0.5 * config.vfov;
-        let mut seen = Vec::with_capacity(self.features.len() + config.extra);
-        let mut look = |p: Vector3<f64>, rng: &mut R| {
+        let capacity = self.features.len() + config.extra;
+        let mut seen = Projection {
+            bearings: Vec::with_capacity(capacity),
+            features: Vec::with_capacity(capacity),
+        };
+        let mut look = |p: Vector3<f64>, feature: Option<usize>, rng: &mut R| {
             let p = match &noise {
                 Some(n) => p + Vector3::new(n.sample(rng), n.sample(rng), n.sample(rng)),
                 None => p,
             };
             if let Some(b) = Bearing::from_vector(&(p - eye)) {
                 if b.elevation.abs() <= half_fov {
-                    seen.push(b.rotated(-pose.heading));
+                    seen.bearings.push(b.rotated(-pose.heading));
+                    seen.features.push(feature);
                 }
             }
         };
-        for &p in &self.features {
+        for (i, &p) in self.features.iter().enumerate() {
             if config.occlusion > 0.0 && rng.gen_bool(config.occlusion) {
                 continue;
             }
-            look(p, rng);
+            look(p, Some(i), rng);
         }
         for _ in 0..config.extra {
             let p = self.random_wall_point(rng);
-            look(p, rng);
+            look(p, None, rng);
         }
         seen
     }
+}
+
+/// One projection of a [`PointWorld`]: the bearings the robot sees and which
+/// world feature each one is.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct Projection {
+    /// The bearings in the robot's frame, as [`PointWorld::project`] gives them.
+    pub bearings: Vec<Bearing>,
+    /// As long as `bearings`: `features[i]` is the index into
+    /// [`PointWorld::features`] of the feature seen at `bearings[i]`, `None` for
+    /// an extra feature placed at random for this projection alone.
+    pub features: Vec<Option<usize>>,
 }
 
 #[cfg(test)]
@@ -218,6 +251,111 @@ mod tests {
             &mut rng,
         );
         assert!((facing_y[0].signed_azimuth() + std::f64::consts::FRAC_PI_2).abs() < 1e-12);
+    }
+
+    /// A projection's ids against the world: each names a world feature at
+    /// most once, in the world's order, and (noise-free) the bearing beside it
+    /// is that feature's.
+    fn assert_ids_index_the_world(
+        world: &PointWorld,
+        cfg: &SimConfig,
+        pose: &Pose2,
+        seen: &Projection,
+    ) {
+        assert_eq!(seen.bearings.len(), seen.features.len());
+        let ids: Vec<usize> = seen.features.iter().flatten().copied().collect();
+        assert!(ids.windows(2).all(|w| w[0] < w[1]), "{ids:?}");
+        for (b, f) in seen.bearings.iter().zip(&seen.features) {
+            let Some(f) = *f else { continue };
+            let p = world.features[f];
+            let eye = Vector3::new(pose.x, pose.y, cfg.camera_height);
+            let expected = Bearing::from_vector(&(p - eye))
+                .unwrap()
+                .rotated(-pose.heading);
+            assert!(
+                (b.signed_azimuth() - expected.signed_azimuth()).abs() < 1e-12
+                    && (b.elevation - expected.elevation).abs() < 1e-12,
+                "feature {f}: {b:?} against {expected:?}"
+            );
+        }
+    }
+
+    #[test]
+    fn extra_features_have_no_id() {
+        let mut rng = ChaCha8Rng::seed_from_u64(8);
+        let cfg = SimConfig {
+            features: 50,
+            extra: 30,
+            vfov: std::f64::consts::PI,
+            ..SimConfig::paper()
+        };
+        let world = PointWorld::generate(&cfg, &mut rng);
+        let pose = Pose2::new(1.3, 2.1, 0.7);
+        let seen = world.project_identified(&pose, &cfg, &mut rng);
+        // Everything is in view: the world's features first, each by its
+        // index, then the extras, none with an id.
+        let expected: Vec<Option<usize>> = (0..50).map(Some).chain([None; 30]).collect();
+        assert_eq!(seen.features, expected);
+        assert_ids_index_the_world(&world, &cfg, &pose, &seen);
+    }
+
+    #[test]
+    fn occluded_and_unseen_features_are_absent() {
+        let mut rng = ChaCha8Rng::seed_from_u64(9);
+        let cfg = SimConfig {
+            features: 400,
+            occlusion: 0.5,
+            ..SimConfig::paper()
+        };
+        let world = PointWorld::generate(&cfg, &mut rng);
+        let pose = Pose2::new(0.8, 1.9, -2.0);
+        let in_view = world
+            .project_identified(
+                &pose,
+                &SimConfig {
+                    occlusion: 0.0,
+                    ..cfg.clone()
+                },
+                &mut rng,
+            )
+            .features;
+        assert!(in_view.len() < 400, "the field of view hides some");
+        let seen = world.project_identified(&pose, &cfg, &mut rng);
+        assert_ids_index_the_world(&world, &cfg, &pose, &seen);
+        // Half of what is in view, and nothing that is out of it.
+        assert!(seen.features.iter().all(|f| in_view.contains(f)));
+        let kept = seen.features.len() as f64 / in_view.len() as f64;
+        assert!((kept - 0.5).abs() < 0.1, "kept {kept}");
+        // A fresh half each time.
+        let again = world.project_identified(&pose, &cfg, &mut rng);
+        assert_ne!(seen.features, again.features);
+        // All occluded: only the extras are left, and they have no id.
+        let all_hidden = SimConfig {
+            occlusion: 1.0,
+            extra: 5,
+            vfov: std::f64::consts::PI,
+            ..cfg.clone()
+        };
+        let seen = world.project_identified(&pose, &all_hidden, &mut rng);
+        assert_eq!(seen.features, vec![None; 5]);
+    }
+
+    #[test]
+    fn ids_leave_the_bearings_and_the_random_stream_as_they_were() {
+        let cfg = SimConfig {
+            noise: 0.01,
+            occlusion: 0.3,
+            extra: 20,
+            ..SimConfig::paper()
+        };
+        let world = PointWorld::generate(&cfg, &mut ChaCha8Rng::seed_from_u64(10));
+        let pose = Pose2::new(2.0, 1.0, 0.3);
+        let mut a = ChaCha8Rng::seed_from_u64(11);
+        let mut b = a.clone();
+        let plain = world.project(&pose, &cfg, &mut a);
+        let identified = world.project_identified(&pose, &cfg, &mut b);
+        assert_eq!(plain, identified.bearings);
+        assert_eq!(a.gen::<u64>(), b.gen::<u64>());
     }
 
     #[test]

@@ -1,12 +1,15 @@
 use cataglyph_core::Pose2;
-use cataglyph_homing::{HomingController, HomingFailure, Snapshot, StepKind};
+use cataglyph_homing::{
+    home_vector, matched_home_vector, HomeVector, HomingController, HomingError, HomingFailure,
+    Snapshot, StepKind,
+};
 use nalgebra::Vector2;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
-use super::{PointWorld, SimConfig};
+use super::{PointSignal, PointWorld, Projection, SimConfig};
 
 /// The robot never comes closer to a wall than this (it would bump into it).
 const WALL_CLEARANCE: f64 = 0.05;
@@ -40,7 +43,8 @@ pub struct RunOutcome {
     pub final_distance: f64,
     /// Steps whose direction was random (zero vector, or empty without a previous one).
     pub random_steps: u32,
-    /// Steps taken on an empty projection.
+    /// Steps taken on an empty projection (with [`PointSignal::AlvMatched`],
+    /// also on one that shares no feature with the goal's snapshot).
     pub empty_projections: u32,
     /// Start and goal positions.
     pub start: Vector2<f64>,
@@ -62,10 +66,13 @@ impl RunOutcome {
     }
 }
 
-/// Homes from `start` to `goal` in `world` by ALV: the goal's snapshot is taken
-/// once, then each step projects the world afresh, computes the home vector in
-/// the compass frame and moves one step along it (the robot turns to face where it
-/// goes; its compass is exact). Stops on arrival or on the first broken limit.
+/// Homes from `start` to `goal` in `world` by `config.signal`: the goal's
+/// snapshot is taken once, then each step projects the world afresh, computes
+/// the home vector in the compass frame and moves one step along it (the robot
+/// turns to face where it goes; its compass is exact). Stops on arrival or on
+/// the first broken limit. With [`PointSignal::AlvMatched`] a step whose
+/// projection shares no feature with the goal's snapshot follows the paper's
+/// empty-projection rule.
 pub fn run_homing<R: Rng + ?Sized>(
     world: &PointWorld,
     config: &SimConfig,
@@ -74,7 +81,12 @@ pub fn run_homing<R: Rng + ?Sized>(
     rng: &mut R,
     record: bool,
 ) -> RunOutcome {
-    let home = Snapshot::new(world.project(&goal, config, rng), goal.heading);
+    let home = Goal::new(
+        config.signal,
+        world.project_identified(&goal, config, rng),
+        goal.heading,
+        world.features.len(),
+    );
     let mut controller = HomingController::new(config.max_empty_in_row);
     let mut pose = start;
     let straight = start.distance_to(&goal);
@@ -101,8 +113,14 @@ pub fn run_homing<R: Rng + ?Sized>(
             out.failure = Some(RunFailure::TooManySteps);
             break;
         }
-        let current = Snapshot::new(world.project(&pose, config, rng), pose.heading);
-        let step = match controller.step(&current, &home, rng) {
+        let current = world.project_identified(&pose, config, rng);
+        let step = match home.vector_from(current, pose.heading) {
+            Ok(vector) => controller.step_from(Some(vector), rng),
+            Err(HomingError::EmptyHome) => Err(HomingFailure::EmptyHome),
+            // An empty projection, or (matched) no feature shared with the goal.
+            Err(_) => controller.step_from(None, rng),
+        };
+        let step = match step {
             Ok(s) => s,
             Err(HomingFailure::EmptyHome) => {
                 out.failure = Some(RunFailure::EmptyHome);
@@ -140,6 +158,62 @@ pub fn run_homing<R: Rng + ?Sized>(
         }
     }
     out
+}
+
+/// The goal's snapshot, and what a signal needs of it.
+struct Goal {
+    signal: PointSignal,
+    snapshot: Snapshot,
+    /// Indexed by world feature: its index in `snapshot`, where the goal saw it.
+    index_of_feature: Vec<Option<usize>>,
+}
+
+impl Goal {
+    fn new(signal: PointSignal, seen: Projection, heading: f64, world_features: usize) -> Self {
+        let mut index_of_feature = Vec::new();
+        if signal == PointSignal::AlvMatched {
+            index_of_feature.resize(world_features, None);
+            for (i, f) in seen.features.iter().enumerate() {
+                if let Some(slot) = f.and_then(|f| index_of_feature.get_mut(f)) {
+                    *slot = Some(i);
+                }
+            }
+        }
+        Self {
+            signal,
+            snapshot: Snapshot::new(seen.bearings, heading),
+            index_of_feature,
+        }
+    }
+
+    /// The home vector of the projection `seen` taken at compass `heading`.
+    fn vector_from(&self, seen: Projection, heading: f64) -> Result<HomeVector, HomingError> {
+        let current = Snapshot::new(seen.bearings, heading);
+        match self.signal {
+            PointSignal::Alv => home_vector(&current, &self.snapshot),
+            PointSignal::AlvMatched => {
+                let pairs = correspondences(&seen.features, &self.index_of_feature);
+                matched_home_vector(&current, &self.snapshot, &pairs)
+            }
+        }
+    }
+}
+
+/// `(index in the current projection, index in the goal's snapshot)` of every
+/// world feature both saw; `index_of_feature` maps a world feature to its index
+/// in the goal's snapshot.
+fn correspondences(
+    current: &[Option<usize>],
+    index_of_feature: &[Option<usize>],
+) -> Vec<(usize, usize)> {
+    current
+        .iter()
+        .enumerate()
+        .filter_map(|(c, f)| {
+            let h = index_of_feature.get((*f)?).copied().flatten()?;
+            Some((c, h))
+        })
+        .collect()
 }
 
 /// Run number `index` of the batch seeded `seed`: a fresh world, a random start
@@ -223,16 +297,58 @@ mod tests {
 
     #[test]
     fn runs_are_reproducible() {
+        for signal in PointSignal::ALL {
+            let cfg = SimConfig {
+                noise: 0.01,
+                occlusion: 0.2,
+                extra: 10,
+                signal,
+                ..SimConfig::paper()
+            };
+            let a = run_random(&cfg, 42, 3, true);
+            let b = run_random(&cfg, 42, 3, true);
+            assert_eq!(a, b);
+            assert_ne!(a, run_random(&cfg, 42, 4, true));
+            assert_eq!(run_batch(&cfg, 16, 9), run_batch(&cfg, 16, 9));
+        }
+    }
+
+    #[test]
+    fn correspondences_join_the_features_both_saw() {
+        // The goal saw world features 4, 1 and 7 (in that order of its snapshot).
+        let mut index_of_feature = vec![None; 9];
+        index_of_feature[4] = Some(0);
+        index_of_feature[1] = Some(1);
+        index_of_feature[7] = Some(2);
+        // Now: feature 1, an extra, feature 3 (the goal missed it), feature 7.
+        let current = [Some(1), None, Some(3), Some(7)];
+        assert_eq!(
+            correspondences(&current, &index_of_feature),
+            vec![(0, 1), (3, 2)]
+        );
+        assert!(correspondences(&[None, Some(3)], &index_of_feature).is_empty());
+    }
+
+    #[test]
+    fn no_shared_feature_is_an_empty_projection() {
+        // Every feature hidden but the extras: the plain ALV homes on the
+        // extras, the matched one has no pair and fails on limit 2.
         let cfg = SimConfig {
-            noise: 0.01,
-            occlusion: 0.2,
+            occlusion: 1.0,
+            extra: 50,
             ..SimConfig::paper()
         };
-        let a = run_random(&cfg, 42, 3, true);
-        let b = run_random(&cfg, 42, 3, true);
-        assert_eq!(a, b);
-        assert_ne!(a, run_random(&cfg, 42, 4, true));
-        assert_eq!(run_batch(&cfg, 16, 9), run_batch(&cfg, 16, 9));
+        let matched = SimConfig {
+            signal: PointSignal::AlvMatched,
+            ..cfg.clone()
+        };
+        let o = run_random(&matched, 5, 0, false);
+        assert_eq!(o.failure, Some(RunFailure::EmptyProjections));
+        assert_eq!(o.empty_projections, cfg.max_empty_in_row);
+        assert_eq!(o.steps, cfg.max_empty_in_row);
+        let o = run_random(&cfg, 5, 0, false);
+        assert_ne!(o.failure, Some(RunFailure::EmptyProjections));
+        assert_eq!(o.empty_projections, 0);
     }
 
     #[test]
