@@ -12,7 +12,7 @@ SUDO := $(shell [ "$$(id -u)" -eq 0 ] || echo sudo)
 CARGO ?= cargo
 JOBS ?= 2
 
-.PHONY: run test deps test-deps build bench fmt clippy check-maps
+.PHONY: run test deps test-deps build bench fmt clippy check-maps eval-navigation eval-catchment
 
 # $(call apt-install,PACKAGES,EXTRA_FLAGS): installs those not installed yet.
 define apt-install
@@ -53,6 +53,16 @@ test: test-deps
 # byte for byte against the committed ones.
 check-maps: build
 	scripts/rebuild-maps.sh
+
+# The long measurements of docs/evaluation.md, ignored by `make test`: every
+# homing signal on ten navigations in each of three worlds (about 45 minutes
+# a world on two cores), and the return ratio of every place of the bundled
+# maps (hours). Each test asserts the issue's targets.
+eval-navigation: test-deps
+	$(CARGO) test -j$(JOBS) --release --test navigation -- --ignored --nocapture --test-threads 1
+
+eval-catchment: test-deps
+	$(CARGO) test -j$(JOBS) --release --test cli_catchment -- --ignored --nocapture --test-threads 1
 
 bench: test-deps
 	$(CARGO) bench -j$(JOBS) --workspace

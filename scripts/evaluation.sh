@@ -19,6 +19,8 @@ for name in square-room robot-lab corridor; do
   echo "## $name"
   $bin eval homing --dataset "$out/$name" --detector all --band all,upper,lower,deg:20,deg:10 \
     --plot "$out/$name.svg"
+  echo "## $name, every homing signal (MSER)"
+  $bin eval homing --dataset "$out/$name" --detector mser --signal all --band deg:20,deg:10
 done
 for v in vardy-lab vardy-lab-dim vardy-lab-bright vardy-lab-side vardy-lab-object; do
   echo "## $v (mirror camera)"

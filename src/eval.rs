@@ -1,25 +1,31 @@
-//! `cataglyph eval homing`: ALV homing from the features of a data set, every
-//! ordered pair, scored as in the paper's Table 4.
+//! `cataglyph eval homing`: homing from the features of a data set with each
+//! homing signal, every ordered pair, scored as in the paper's Table 4.
 
 use std::path::{Path, PathBuf};
 
 use anyhow::{bail, Context, Result};
+use cataglyph_app::homing_eval::evaluate_signals;
 use cataglyph_app::plot::floor_chart;
 use cataglyph_core::dataset::Dataset;
 use cataglyph_core::Feature;
-use cataglyph_features::homing::{dataset_features, evaluate, HomingEvaluation};
+use cataglyph_features::homing::{dataset_features, HomingEvaluation};
 use cataglyph_features::{DetectorKind, Extractor};
-use cataglyph_homing::ElevationBand;
+use cataglyph_homing::{ElevationBand, HomingSignal};
 use clap::{Args, Subcommand};
 use indicatif::{ProgressBar, ProgressStyle};
 use plotters::prelude::*;
 
 #[derive(Subcommand)]
 pub enum EvalCommand {
-    /// Home every ordered pair of a data set's places; one row per (detector, band).
+    /// Home every ordered pair of a data set's places; one row per (signal, detector, band).
     ///
-    /// Example: cataglyph eval homing --dataset grid/ --detector all --band all,lower,deg:20 --plot homes.svg
+    /// Example: cataglyph eval homing --dataset grid/ --signal all --detector all --band all,lower,deg:20 --plot homes.svg
     Homing(HomingArgs),
+    /// The return ratio of a map's places: the simulated robot homes to each from rings around it.
+    ///
+    /// Example: cataglyph eval catchment --map maps/square-room.sqlite --signal alv-matched,alv --plot catchment.svg
+    #[command(allow_negative_numbers = true)]
+    Catchment(crate::catchment::CatchmentArgs),
 }
 
 #[derive(Args)]
@@ -33,6 +39,10 @@ pub struct HomingArgs {
     /// mser, dog or all.
     #[arg(long, default_value = "mser")]
     detector: String,
+    /// Homing signals, comma-separated: alv, alv-matched, scale, essential, or all.
+    /// The essential signal uses every feature: its rows are the same in every band.
+    #[arg(long, default_value = "alv")]
+    signal: String,
     /// Elevation bands, comma-separated: all, upper, lower, deg:N.
     #[arg(long, default_value = "all")]
     band: String,
@@ -48,13 +58,21 @@ pub struct HomingArgs {
 }
 
 struct Row {
+    signal: HomingSignal,
     detector: DetectorKind,
     band: ElevationBand,
     eval: HomingEvaluation,
 }
 
 pub fn run(cmd: EvalCommand) -> Result<()> {
-    let EvalCommand::Homing(args) = cmd;
+    match cmd {
+        EvalCommand::Homing(args) => homing(args),
+        EvalCommand::Catchment(args) => crate::catchment::run(args),
+    }
+}
+
+fn homing(args: HomingArgs) -> Result<()> {
+    let signals = HomingSignal::parse_list(&args.signal).map_err(anyhow::Error::msg)?;
     let detectors: Vec<DetectorKind> = match args.detector.as_str() {
         "all" => vec![DetectorKind::Mser, DetectorKind::Dog],
         one => vec![one.parse().map_err(anyhow::Error::msg)?],
@@ -80,36 +98,53 @@ pub fn run(cmd: EvalCommand) -> Result<()> {
         id => Some(place_index(&ds, id)?),
     };
     let homes = home.map(|h| vec![h]);
+    let descriptors = signals.iter().any(|s| s.needs_descriptors());
     let mut rows = Vec::new();
     for &detector in &detectors {
         let started = std::time::Instant::now();
-        let features = extract(&ds, detector)?;
+        let features = extract(&ds, detector, descriptors)?;
         let extracted = started.elapsed();
-        for &band in &bands {
-            let eval = evaluate(&ds, &features, band, homes.as_deref())
-                .with_context(|| "no homing task: every place is at the same position")?;
-            rows.push(Row {
-                detector,
-                band,
-                eval,
-            });
-        }
+        let bar = bar(&format!("{} pairs homed", detector.name()));
+        let evals = evaluate_signals(
+            &ds,
+            &features,
+            &signals,
+            &bands,
+            homes.as_deref(),
+            |done, total| {
+                bar.set_length(total as u64);
+                bar.set_position(done as u64);
+            },
+        )?;
+        bar.finish_and_clear();
+        let tasks = evals.first().map_or(0, |e| e.eval.metrics.n);
+        rows.extend(evals.into_iter().map(|e| Row {
+            signal: e.signal,
+            detector,
+            band: e.band,
+            eval: e.eval,
+        }));
         eprintln!(
-            "{}: features of {} images in {:.2} s; {} band(s) x {} tasks homed in {:.3} s",
+            "{}: features of {} images in {:.2} s; {} signal(s) x {} band(s) x {} tasks homed in {:.3} s",
             detector.name(),
             ds.entries.len(),
             extracted.as_secs_f64(),
+            signals.len(),
             bands.len(),
-            rows.last().map_or(0, |r| r.eval.metrics.n),
+            tasks,
             (started.elapsed() - extracted).as_secs_f64()
         );
     }
+    // Signals outer, then detectors, then bands: the default (one signal) is
+    // today's order.
+    rows.sort_by_key(|r| signals.iter().position(|&s| s == r.signal));
     if args.json {
         let v: Vec<_> = rows
             .iter()
             .map(|r| {
                 let m = &r.eval.metrics;
                 serde_json::json!({
+                    "signal": r.signal.name(),
                     "detector": r.detector.name(),
                     "band": r.band.to_string(),
                     "mean": m.mean,
@@ -118,6 +153,7 @@ pub fn run(cmd: EvalCommand) -> Result<()> {
                     "score": m.score,
                     "best_home": ds.entries[m.best_home].name(),
                     "n": m.n,
+                    "missing": m.missing,
                     "le90": m.le90,
                     "le10": m.le10,
                 })
@@ -125,12 +161,13 @@ pub fn run(cmd: EvalCommand) -> Result<()> {
             .collect();
         println!("{}", serde_json::to_string_pretty(&v)?);
     } else {
-        println!("| detector | band | mean | median | std | score | best home | n | <= 90 deg | <= 10 deg |");
-        println!("|---|---|---:|---:|---:|---:|---|---:|---:|---:|");
+        println!("| signal | detector | band | mean | median | std | score | best home | n | <= 90 deg | <= 10 deg |");
+        println!("|---|---|---|---:|---:|---:|---:|---|---:|---:|---:|");
         for r in &rows {
             let m = &r.eval.metrics;
             println!(
-                "| {} | {} | {:.2} | {:.2} | {:.2} | {:.4} | {} | {} | {:.1} % | {:.1} % |",
+                "| {} | {} | {} | {:.2} | {:.2} | {:.2} | {:.4} | {} | {} | {:.1} % | {:.1} % |",
+                r.signal,
                 r.detector.name().to_uppercase(),
                 r.band,
                 m.mean,
@@ -152,7 +189,12 @@ pub fn run(cmd: EvalCommand) -> Result<()> {
             &ds,
             &first.eval,
             h,
-            &format!("{} {}", first.detector.name().to_uppercase(), first.band),
+            &format!(
+                "{} {} {}",
+                first.signal,
+                first.detector.name().to_uppercase(),
+                first.band
+            ),
         )
         .with_context(|| format!("writing {}", path.display()))?;
         eprintln!("plot written to {}", path.display());
@@ -170,16 +212,24 @@ fn place_index(ds: &Dataset, id: &str) -> Result<usize> {
     }
 }
 
-fn extract(ds: &Dataset, detector: DetectorKind) -> Result<Vec<Vec<Feature>>> {
-    let bar = ProgressBar::new(ds.entries.len() as u64).with_style(
-        ProgressStyle::with_template("{msg} [{bar:30}] {pos}/{len} images ({elapsed}, {eta} left)")
+/// A progress bar on stderr over `what`.
+fn bar(what: &str) -> ProgressBar {
+    let bar = ProgressBar::new(0).with_style(
+        ProgressStyle::with_template("{msg} [{bar:30}] {pos}/{len} ({elapsed}, {eta} left)")
             .expect("static template")
             .progress_chars("=> "),
     );
-    bar.set_message(format!("{} features", detector.name()));
-    // Homing needs bearings only: no descriptors.
+    bar.set_message(what.to_string());
+    bar
+}
+
+/// The features of every image of `ds`, with descriptors when a signal
+/// matches them (the plain ALV needs bearings only).
+fn extract(ds: &Dataset, detector: DetectorKind, descriptors: bool) -> Result<Vec<Vec<Feature>>> {
+    let bar = bar(&format!("{} features of images", detector.name()));
+    bar.set_length(ds.entries.len() as u64);
     let ex = Extractor {
-        descriptors: false,
+        descriptors,
         ..Extractor::new(detector)
     };
     let f = dataset_features(ds, &ex, |done, _| bar.set_position(done as u64))?;

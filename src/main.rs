@@ -1,5 +1,6 @@
 //! `cataglyph`: the command line of the Cataglyph navigation stack.
 
+mod catchment;
 mod eval;
 mod features;
 mod localize;

@@ -1,7 +1,7 @@
 //! End to end: `cataglyph features` and `cataglyph eval homing`.
 mod common;
 
-use common::{cataglyph, ok, one_line_error, temp};
+use common::{cataglyph, ok, one_line_error, small_room_grid, temp};
 
 #[test]
 fn features_of_a_rendered_panorama() {
@@ -94,6 +94,7 @@ fn eval_homing_rows_and_plot() {
     assert_eq!(rows.len(), 4);
     for r in &rows {
         for k in [
+            "signal",
             "detector",
             "band",
             "mean",
@@ -102,6 +103,7 @@ fn eval_homing_rows_and_plot() {
             "score",
             "best_home",
             "n",
+            "missing",
             "le90",
             "le10",
         ] {
@@ -110,6 +112,7 @@ fn eval_homing_rows_and_plot() {
         assert_eq!(r["n"], 30);
         assert!((0.0..=1.0).contains(&r["le90"].as_f64().unwrap()));
     }
+    assert!(rows.iter().all(|r| r["signal"] == "alv"));
     assert_eq!(rows[0]["detector"], "mser");
     assert_eq!(rows[1]["band"], "lower");
     let svg = std::fs::read_to_string(&plot).unwrap();
@@ -129,9 +132,57 @@ fn eval_homing_rows_and_plot() {
     assert_eq!(rows[0]["n"], 5);
     let table = cataglyph(&["eval", "homing", "--dataset", grid.to_str().unwrap()]);
     ok(&table);
+    assert!(String::from_utf8_lossy(&table.stdout)
+        .starts_with("| signal | detector | band | mean | median |"));
+    std::fs::remove_dir_all(dir).unwrap();
+}
+
+/// Every homing signal on the same pairs: one row each, and the ALV over
+/// matched landmarks homes at least as well as the plain ALV.
+#[test]
+fn eval_homing_every_signal() {
+    let dir = temp("signals");
+    let grid = small_room_grid(&dir);
+    let o = cataglyph(&[
+        "eval",
+        "homing",
+        "--dataset",
+        grid.to_str().unwrap(),
+        "--signal",
+        "all",
+        "--json",
+    ]);
+    ok(&o);
+    let rows: Vec<serde_json::Value> = serde_json::from_slice(&o.stdout).unwrap();
+    let signals: Vec<&str> = rows.iter().map(|r| r["signal"].as_str().unwrap()).collect();
+    assert_eq!(signals, ["alv", "alv-matched", "scale", "essential"]);
+    let score = |k: usize| rows[k]["score"].as_f64().unwrap();
+    eprintln!("scores: {:?}", (0..4).map(score).collect::<Vec<_>>());
+    assert!(rows.iter().all(|r| r["n"] == 72));
     assert!(
-        String::from_utf8_lossy(&table.stdout).starts_with("| detector | band | mean | median |")
+        score(1) >= score(0),
+        "alv-matched {} < alv {}",
+        score(1),
+        score(0)
     );
+    let table = cataglyph(&[
+        "eval",
+        "homing",
+        "--dataset",
+        grid.to_str().unwrap(),
+        "--signal",
+        "scale,alv",
+        "--home",
+        "1_1",
+    ]);
+    ok(&table);
+    let text = String::from_utf8_lossy(&table.stdout);
+    let first: Vec<&str> = text
+        .lines()
+        .skip(2)
+        .map(|l| l.split(" | ").next().unwrap())
+        .collect();
+    assert_eq!(first, ["| scale", "| alv"], "{text}");
     std::fs::remove_dir_all(dir).unwrap();
 }
 
@@ -174,6 +225,14 @@ fn bad_input_is_one_clear_line() {
         (
             &["eval", "homing", "--dataset", "no-such-dir"],
             "no-such-dir",
+        ),
+        (
+            &["eval", "homing", "--dataset", e, "--signal", "compass"],
+            "homing signal 'compass'",
+        ),
+        (
+            &["eval", "homing", "--dataset", e, "--signal", ""],
+            "homing signal ''",
         ),
     ];
     for (args, word) in cases {

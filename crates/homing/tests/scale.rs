@@ -22,7 +22,12 @@ use common::on_wall;
 type Landmark = (Vector2<f64>, f64);
 
 /// The pairs a robot at `x` facing `heading` sees against the view from `home`.
-fn pairs(landmarks: &[Landmark], x: Vector2<f64>, heading: f64, home: Vector2<f64>) -> Vec<ScaledPair> {
+fn pairs(
+    landmarks: &[Landmark],
+    x: Vector2<f64>,
+    heading: f64,
+    home: Vector2<f64>,
+) -> Vec<ScaledPair> {
     let size = |l: &Landmark, at: Vector2<f64>| 2.0 * (l.1 / (l.0 - at).norm()).atan();
     landmarks
         .iter()
@@ -47,7 +52,12 @@ fn f(landmarks: &[Landmark], home: Vector2<f64>, x: Vector2<f64>) -> f64 {
 }
 
 /// The scale vector at `x`, turned from the robot's frame into the world's.
-fn world_vector(landmarks: &[Landmark], x: Vector2<f64>, heading: f64, home: Vector2<f64>) -> Vector2<f64> {
+fn world_vector(
+    landmarks: &[Landmark],
+    x: Vector2<f64>,
+    heading: f64,
+    home: Vector2<f64>,
+) -> Vector2<f64> {
     scale_home_vector(&pairs(landmarks, x, heading, home))
         .unwrap()
         .rotated(heading)

@@ -230,8 +230,7 @@ impl PlaceRecognizer {
             if !ids.insert(s.id) {
                 return Err(LocalizeError::DuplicatePlace(s.id));
             }
-            let (descriptors, bearings, scales) = match described(&s.features, config.duplicates)?
-            {
+            let (descriptors, bearings, scales) = match described(&s.features, config.duplicates)? {
                 Some(d) => d,
                 None => (
                     DescriptorSet::new(dim.unwrap_or(1), [])?,

@@ -61,7 +61,10 @@ impl MapCamera {
         // The live panoramas keep the features that the signatures kept.
         let duplicates = match made.duplicates {
             None => None,
-            Some(r) => Some(r.rule().ok_or_else(|| bad("duplicates rule", &format!("{r:?}")))?),
+            Some(r) => Some(
+                r.rule()
+                    .ok_or_else(|| bad("duplicates rule", &format!("{r:?}")))?,
+            ),
         };
         let selection = Selection {
             duplicates,

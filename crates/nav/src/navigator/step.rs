@@ -16,9 +16,7 @@
 
 use cataglyph_core::angle::wrap_pi;
 use cataglyph_core::{Feature, PlaceId};
-use cataglyph_homing::{
-    ElevationBand, HomingController, HomingFailure, Snapshot, Step, StepKind,
-};
+use cataglyph_homing::{ElevationBand, HomingController, HomingFailure, Snapshot, Step, StepKind};
 use cataglyph_localize::Hypothesis;
 use rand_chacha::ChaCha8Rng;
 

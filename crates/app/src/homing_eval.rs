@@ -1,0 +1,371 @@
+//! Every homing signal measured the same way, as the paper's Table 4: every
+//! ordered pair of a data set's places homed (from place i towards home j),
+//! Eq. 6 per pair, Eq. 7 over the pairs, all directions in the compass frame
+//! (each entry's `pose.heading` is the compass heading of its panorama).
+//!
+//! - [`HomingSignal::Alv`]: the paper's ALV home vector (Eq. 5) of the band's
+//!   features ([`BandAlvs`]).
+//! - [`HomingSignal::AlvMatched`]: the ALV over the landmarks the two views
+//!   share ([`PlaceRecognizer::correspondences`], both bearings in the band),
+//!   [`matched_home_vector`].
+//! - [`HomingSignal::Scale`]: the same landmarks in scale space,
+//!   [`scale_home_vector`], turned into the compass frame by i's heading.
+//! - [`HomingSignal::Essential`]: the direction of the best verified
+//!   hypothesis of i's features against j's signature
+//!   ([`PlaceRecognizer::localize_among`]), turned by i's heading. It uses
+//!   every feature: its figures are the same in every band.
+//!
+//! A pair without a direction (no feature in the band, no shared landmark,
+//! nothing verified) counts as the metrics count it, 90 degrees. One
+//! recogniser is built over the data set's features as signatures
+//! (`PlaceId(index)`, [`RecognizerConfig::default`]); each pair is matched
+//! once for every signal and band.
+
+use cataglyph_core::angle::wrap_pi;
+use cataglyph_core::dataset::Dataset;
+use cataglyph_core::{Bearing, Feature, PlaceId, Signature};
+use cataglyph_features::homing::{evaluate_directions, BandAlvs, HomingEvaluation};
+use cataglyph_homing::{
+    matched_home_vector, scale_home_vector, ElevationBand, HomingSignal, ScaledPair, Snapshot,
+};
+use cataglyph_localize::{LandmarkPair, LocalizeError, PlaceRecognizer, RecognizerConfig};
+
+/// One row of the table: a signal's figures in one band.
+#[derive(Debug, Clone)]
+pub struct SignalEvaluation {
+    /// The homing signal.
+    pub signal: HomingSignal,
+    /// The elevation band of the features (the essential signal uses all).
+    pub band: ElevationBand,
+    /// The figures and every task.
+    pub eval: HomingEvaluation,
+}
+
+/// What stops an evaluation.
+#[derive(Debug, thiserror::Error)]
+pub enum HomingEvalError {
+    /// Every place is at the same position.
+    #[error("no homing task: every place is at the same position")]
+    NoTask,
+    /// The features are not one set per place.
+    #[error("{features} feature sets for {places} places")]
+    FeatureCount {
+        /// Feature sets given.
+        features: usize,
+        /// Places of the data set.
+        places: usize,
+    },
+    /// A signal that matches descriptors, and features without any.
+    #[error("homing signal {0} matches descriptors, and no feature has one")]
+    NoDescriptors(HomingSignal),
+    /// Building the recogniser or matching failed.
+    #[error("matching the places: {0}")]
+    Localize(#[from] LocalizeError),
+}
+
+/// Homes every ordered pair of places of `dataset` whose home is in `homes`
+/// (all when `None`) with each of `signals` in each of `bands`, from
+/// `features` (one set per entry, with descriptors when a signal needs
+/// them). One row per (signal, band), signals outer, in the given orders.
+/// `progress(done, total)` after each pair.
+pub fn evaluate_signals(
+    dataset: &Dataset,
+    features: &[Vec<Feature>],
+    signals: &[HomingSignal],
+    bands: &[ElevationBand],
+    homes: Option<&[usize]>,
+    progress: impl Fn(usize, usize) + Sync,
+) -> Result<Vec<SignalEvaluation>, HomingEvalError> {
+    if features.len() != dataset.entries.len() {
+        return Err(HomingEvalError::FeatureCount {
+            features: features.len(),
+            places: dataset.entries.len(),
+        });
+    }
+    let recognizer = match signals.iter().find(|s| s.needs_descriptors()) {
+        None => None,
+        Some(&s) if !features.iter().flatten().any(|f| f.descriptor.is_some()) => {
+            return Err(HomingEvalError::NoDescriptors(s))
+        }
+        Some(_) => Some(PlaceRecognizer::new(
+            features
+                .iter()
+                .zip(&dataset.entries)
+                .enumerate()
+                .map(|(i, (f, e))| Signature::new(PlaceId(i as u32), e.name(), f.clone())),
+            RecognizerConfig::default(),
+        )?),
+    };
+    let alvs: Vec<BandAlvs> = if signals.contains(&HomingSignal::Alv) {
+        bands
+            .iter()
+            .map(|&b| BandAlvs::new(dataset, features, b))
+            .collect()
+    } else {
+        Vec::new()
+    };
+    let shares = signals
+        .iter()
+        .any(|s| matches!(s, HomingSignal::AlvMatched | HomingSignal::Scale));
+    let verifies = signals.contains(&HomingSignal::Essential);
+    let heading = |i: usize| dataset.entries[i].pose.heading;
+    let directions = |i: usize, j: usize| -> Result<Vec<Option<f64>>, LocalizeError> {
+        let (query, place) = (&features[i], PlaceId(j as u32));
+        let shared = match &recognizer {
+            Some(r) if shares => r.correspondences(query, place)?,
+            _ => Vec::new(),
+        };
+        let essential = match &recognizer {
+            Some(r) if verifies => r
+                .localize_among(query, &[place])?
+                .best()
+                .map(|h| wrap_pi(h.direction + heading(i))),
+            _ => None,
+        };
+        let mut out = Vec::with_capacity(signals.len() * bands.len());
+        for &signal in signals {
+            for (b, &band) in bands.iter().enumerate() {
+                out.push(match signal {
+                    HomingSignal::Alv => alvs[b].direction(i, j),
+                    HomingSignal::AlvMatched => {
+                        matched_direction(&shared, band, heading(i), heading(j))
+                    }
+                    HomingSignal::Scale => scale_direction(&shared, band, heading(i)),
+                    HomingSignal::Essential => essential,
+                });
+            }
+        }
+        Ok(out)
+    };
+    let evals = evaluate_directions(
+        dataset,
+        homes,
+        signals.len() * bands.len(),
+        directions,
+        progress,
+    )?
+    .ok_or(HomingEvalError::NoTask)?;
+    let keys = signals
+        .iter()
+        .flat_map(|&signal| bands.iter().map(move |&band| (signal, band)));
+    Ok(keys
+        .zip(evals)
+        .map(|((signal, band), eval)| SignalEvaluation { signal, band, eval })
+        .collect())
+}
+
+/// The shared landmarks with both bearings in `band`.
+fn in_band(shared: &[LandmarkPair], band: ElevationBand) -> impl Iterator<Item = &LandmarkPair> {
+    shared
+        .iter()
+        .filter(move |p| band.contains(&p.query) && band.contains(&p.place))
+}
+
+/// The matched ALV's direction (compass frame) over the shared landmarks in
+/// `band`, the views taken at compass headings `here` and `home`.
+fn matched_direction(
+    shared: &[LandmarkPair],
+    band: ElevationBand,
+    here: f64,
+    home: f64,
+) -> Option<f64> {
+    let (now, then): (Vec<Bearing>, Vec<Bearing>) =
+        in_band(shared, band).map(|p| (p.query, p.place)).unzip();
+    let pairs: Vec<(usize, usize)> = (0..now.len()).map(|k| (k, k)).collect();
+    matched_home_vector(
+        &Snapshot::new(now, here),
+        &Snapshot::new(then, home),
+        &pairs,
+    )
+    .ok()?
+    .direction()
+}
+
+/// The scale-space direction (compass frame) over the shared landmarks in
+/// `band`, the current view taken at compass heading `here`.
+fn scale_direction(shared: &[LandmarkPair], band: ElevationBand, here: f64) -> Option<f64> {
+    let pairs: Vec<ScaledPair> = in_band(shared, band)
+        .map(|p| ScaledPair {
+            bearing: p.query,
+            current_scale: p.query_scale,
+            home_scale: p.place_scale,
+        })
+        .collect();
+    scale_home_vector(&pairs).ok()?.rotated(here).direction()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use cataglyph_core::dataset::{DatasetEntry, DatasetInfo};
+    use cataglyph_core::geometry::ImageGeometry;
+    use cataglyph_core::{Descriptor, Pose2};
+    use std::f64::consts::PI;
+
+    /// Sixteen landmarks (x, y, z from the camera's height), mirror-symmetric
+    /// about the line y = 0 through both places, so that every signal's
+    /// direction from one place to the other lies along that line.
+    fn landmarks() -> Vec<[f64; 3]> {
+        let half = [
+            [0.5, 2.0, 0.3],
+            [3.0, 1.0, -0.2],
+            [-2.0, 1.5, 0.5],
+            [1.5, 2.5, -0.4],
+            [-1.0, 3.0, 0.1],
+            [4.0, 2.0, 0.6],
+            [2.0, 0.7, 0.25],
+            [-3.0, 0.8, -0.3],
+        ];
+        half.iter()
+            .flat_map(|&[x, y, z]| [[x, y, z], [x, -y, z]])
+            .collect()
+    }
+
+    /// The features of the landmarks seen from `pose` (the panorama facing
+    /// its heading): bearings, angular sizes of a 0.1 m landmark and a
+    /// one-hot descriptor per landmark when `described`.
+    fn view(pose: Pose2, described: bool) -> Vec<Feature> {
+        let all = landmarks();
+        all.iter()
+            .enumerate()
+            .map(|(k, &[x, y, z])| {
+                let (dx, dy) = (x - pose.x, y - pose.y);
+                let flat = dx.hypot(dy);
+                let mut one_hot = vec![0.0f32; all.len()];
+                one_hot[k] = 1.0;
+                Feature {
+                    bearing: Bearing::new(dy.atan2(dx) - pose.heading, z.atan2(flat)),
+                    scale: 2.0 * (0.1 / flat.hypot(z)).atan(),
+                    descriptor: described.then_some(Descriptor(one_hot)),
+                }
+            })
+            .collect()
+    }
+
+    /// Place 0 at the origin facing 0.4 rad, place 1 a metre along x facing
+    /// -0.9 rad: home from 0 to 1 is along +x, from 1 to 0 along -x.
+    fn two_places(described: bool) -> (Dataset, Vec<Vec<Feature>>) {
+        let poses = [Pose2::new(0.0, 0.0, 0.4), Pose2::new(1.0, 0.0, -0.9)];
+        let ds = Dataset {
+            root: Default::default(),
+            info: DatasetInfo {
+                geometry: ImageGeometry::cylindrical(720, 180, 90f64.to_radians()),
+                source: None,
+            },
+            entries: poses
+                .iter()
+                .enumerate()
+                .map(|(i, &pose)| DatasetEntry {
+                    pose,
+                    z: 1.0,
+                    file: format!("{i}.png").into(),
+                })
+                .collect(),
+        };
+        let features = poses.iter().map(|&p| view(p, described)).collect();
+        (ds, features)
+    }
+
+    #[test]
+    fn every_signal_homes_along_the_line_of_symmetry() {
+        let (ds, features) = two_places(true);
+        let rows = evaluate_signals(
+            &ds,
+            &features,
+            &HomingSignal::ALL,
+            &[ElevationBand::All],
+            None,
+            |_, _| {},
+        )
+        .unwrap();
+        assert_eq!(rows.len(), 4);
+        for (row, signal) in rows.iter().zip(HomingSignal::ALL) {
+            assert_eq!(row.signal, signal);
+            assert_eq!(row.eval.tasks.len(), 2);
+            for t in &row.eval.tasks {
+                let want = if t.to == 1 { 0.0 } else { PI };
+                let got = t
+                    .computed
+                    .unwrap_or_else(|| panic!("{signal}: no direction"));
+                assert!(
+                    wrap_pi(got - want).abs() < 1e-6,
+                    "{signal} from {} home {}: {got}",
+                    t.from,
+                    t.to
+                );
+            }
+            assert!((row.eval.metrics.score - 1.0).abs() < 1e-6, "{signal}");
+        }
+    }
+
+    #[test]
+    fn bands_select_the_shared_landmarks_but_not_the_essential_matches() {
+        let (ds, features) = two_places(true);
+        // Every landmark is more than 1 degree above or below the horizon.
+        let narrow: ElevationBand = "deg:1".parse().unwrap();
+        let rows = evaluate_signals(
+            &ds,
+            &features,
+            &[
+                HomingSignal::AlvMatched,
+                HomingSignal::Scale,
+                HomingSignal::Essential,
+            ],
+            &[ElevationBand::All, narrow],
+            Some(&[1]),
+            |_, _| {},
+        )
+        .unwrap();
+        let keys: Vec<(HomingSignal, String, usize)> = rows
+            .iter()
+            .map(|r| (r.signal, r.band.to_string(), r.eval.metrics.missing))
+            .collect();
+        assert_eq!(
+            keys,
+            [
+                (HomingSignal::AlvMatched, "all".into(), 0),
+                (HomingSignal::AlvMatched, narrow.to_string(), 1),
+                (HomingSignal::Scale, "all".into(), 0),
+                (HomingSignal::Scale, narrow.to_string(), 1),
+                (HomingSignal::Essential, "all".into(), 0),
+                (HomingSignal::Essential, narrow.to_string(), 0),
+            ]
+        );
+        assert!(rows.iter().all(|r| r.eval.tasks.len() == 1));
+    }
+
+    #[test]
+    fn matching_without_descriptors_is_an_error_and_the_alv_needs_none() {
+        let (ds, features) = two_places(false);
+        let e = evaluate_signals(
+            &ds,
+            &features,
+            &[HomingSignal::Alv, HomingSignal::Scale],
+            &[ElevationBand::All],
+            None,
+            |_, _| {},
+        )
+        .unwrap_err();
+        assert!(e.to_string().contains("scale"), "{e}");
+        let rows = evaluate_signals(
+            &ds,
+            &features,
+            &[HomingSignal::Alv],
+            &[ElevationBand::All],
+            None,
+            |_, _| {},
+        )
+        .unwrap();
+        assert!((rows[0].eval.metrics.score - 1.0).abs() < 1e-6);
+        let e = evaluate_signals(
+            &ds,
+            &features[..1],
+            &[HomingSignal::Alv],
+            &[ElevationBand::All],
+            None,
+            |_, _| {},
+        )
+        .unwrap_err();
+        assert!(matches!(e, HomingEvalError::FeatureCount { .. }), "{e}");
+    }
+}

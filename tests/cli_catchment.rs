@@ -1,0 +1,119 @@
+//! End to end: `cataglyph eval catchment` on the bundled square-room map, and
+//! (ignored, asserting) the return ratio of every place of the bundled maps.
+mod common;
+
+use common::{cataglyph, ok, one_line_error, temp};
+
+#[test]
+fn catchment_rows_and_plot() {
+    let dir = temp("catchment");
+    let svg = dir.join("catchment.svg");
+    let out = cataglyph(&[
+        "eval",
+        "catchment",
+        "--map",
+        "maps/square-room.sqlite",
+        "--places",
+        "2_1",
+        "--radius",
+        "0.5",
+        "--per-ring",
+        "2",
+        "--signal",
+        "alv-matched",
+        "--json",
+        "--plot",
+        svg.to_str().unwrap(),
+    ]);
+    ok(&out);
+    let rows: Vec<serde_json::Value> = serde_json::from_slice(&out.stdout).unwrap();
+    // One row for the place and one for all, of the one signal.
+    assert_eq!(rows.len(), 2, "{rows:?}");
+    assert_eq!(rows[0]["place"], "2_1");
+    assert_eq!(rows[1]["place"], "all");
+    for r in &rows {
+        assert_eq!(r["signal"], "alv-matched");
+        assert_eq!(r["starts"], 4, "two rings of two starts, all on free floor");
+        let ratio = r["return_ratio"].as_f64().unwrap();
+        assert!((0.0..=1.0).contains(&ratio));
+        for k in ["returned", "mean_path_ratio", "mean_steps"] {
+            assert!(r.get(k).is_some(), "{k} missing in {r}");
+        }
+    }
+    // Half a metre from a place of the square room, the matched ALV returns.
+    assert!(rows[1]["returned"].as_u64().unwrap() >= 3, "{rows:?}");
+    let drawn = std::fs::read_to_string(&svg).unwrap();
+    assert!(drawn.contains("<svg") && drawn.contains("catchment of 2_1"));
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn catchment_refuses_bad_input() {
+    let map = "maps/square-room.sqlite";
+    one_line_error(
+        &["eval", "catchment", "--map", map, "--signal", "compass"],
+        "compass",
+    );
+    one_line_error(
+        &["eval", "catchment", "--map", map, "--radius", "-1"],
+        "radius",
+    );
+    one_line_error(
+        &["eval", "catchment", "--map", map, "--per-ring", "0"],
+        "start per ring",
+    );
+    one_line_error(
+        &["eval", "catchment", "--map", map, "--places", "9_9"],
+        "9_9",
+    );
+    one_line_error(
+        &["eval", "catchment", "--map", map, "--plot-place", "2_1"],
+        "--plot",
+    );
+}
+
+/// The return ratio of every place, over rings 0.25 to 1.5 m with four
+/// starts each (24 per place), `alv-matched` against `alv`: the issue's
+/// targets (the matched ALV at least 0.95 in the square room and the robot
+/// lab; the plain ALV below it).
+fn return_ratios(map: &str) -> (f64, f64) {
+    let out = cataglyph(&[
+        "eval",
+        "catchment",
+        "--map",
+        map,
+        "--signal",
+        "alv-matched,alv",
+        "--per-ring",
+        "4",
+        "--json",
+    ]);
+    ok(&out);
+    let rows: Vec<serde_json::Value> = serde_json::from_slice(&out.stdout).unwrap();
+    let all = |signal: &str| {
+        rows.iter()
+            .find(|r| r["place"] == "all" && r["signal"] == signal)
+            .unwrap()["return_ratio"]
+            .as_f64()
+            .unwrap()
+    };
+    let (matched, plain) = (all("alv-matched"), all("alv"));
+    println!("{map}: return ratio alv-matched {matched:.3}, alv {plain:.3}");
+    (matched, plain)
+}
+
+#[test]
+#[ignore = "a measurement for docs/evaluation.md (about an hour in release); make eval-catchment"]
+fn return_ratio_in_the_square_room() {
+    let (matched, plain) = return_ratios("maps/square-room.sqlite");
+    assert!(matched >= 0.95, "alv-matched {matched}");
+    assert!(plain <= matched, "alv {plain} above alv-matched {matched}");
+}
+
+#[test]
+#[ignore = "a measurement for docs/evaluation.md (about two hours in release); make eval-catchment"]
+fn return_ratio_in_the_robot_lab() {
+    let (matched, plain) = return_ratios("maps/robot-lab.sqlite");
+    assert!(matched >= 0.95, "alv-matched {matched}");
+    assert!(plain <= matched, "alv {plain} above alv-matched {matched}");
+}
