@@ -176,8 +176,8 @@ fn length(trajectory: &[Pose2]) -> f64 {
         .sum()
 }
 
-/// Ten seeded pairs: start near a random place (within 0.15 m, any heading),
-/// goal at least four edges away.
+/// Ten seeded pairs: start near a random place (within 0.15 m, any heading,
+/// where the robot can stand), goal at least four edges away.
 fn pairs(lab: &Lab, n: usize) -> Vec<(Pose2, PlaceId, PlaceId)> {
     let mut rng = ChaCha8Rng::seed_from_u64(2026);
     let places = lab.session.places.places();
@@ -198,6 +198,11 @@ fn pairs(lab: &Lab, n: usize) -> Vec<(Pose2, PlaceId, PlaceId)> {
             p.y + r * t.sin(),
             rng.gen_range(-std::f64::consts::PI..std::f64::consts::PI),
         );
+        // A start where the robot cannot stand (in a box, against a wall) is
+        // drawn again.
+        if SimRobot::new(&lab.world, start, SimRobotConfig::default()).is_err() {
+            continue;
+        }
         out.push((start, a.id, b.id));
     }
     out

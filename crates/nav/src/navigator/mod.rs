@@ -6,7 +6,9 @@
 //! - **Localise**: a panorama with descriptors against every signature. No
 //!   hypothesis: the robot is lost and stops. Otherwise, unless the robot
 //!   clearly stands at the best place, it homes there first and checks the
-//!   match there (the paper's strategy for ambiguous results).
+//!   match there (the paper's strategy for ambiguous results). A place that
+//!   a leg failed to reach is not chosen again until the robot has arrived
+//!   somewhere (the next most likely place is).
 //! - **Plan**: the shortest path of places to the goal, avoiding the edges
 //!   that failed during this run.
 //! - **Leg**: home to the next place in steps: panorama, direction, turn,
@@ -226,6 +228,10 @@ impl<'m> Navigator<'m> {
         let mut planner = self.map.planner().clone();
         let mut at: Option<PlaceId> = None;
         let mut localisations = 0u32;
+        // Places a leg failed to reach since the robot last arrived at one
+        // (a box in the way, a place too close to a wall for the robot's
+        // body): localisation does not send the robot there again.
+        let mut unreached: Vec<PlaceId> = Vec::new();
         loop {
             self.check_time(run)?;
             let current = match at {
@@ -235,7 +241,7 @@ impl<'m> Navigator<'m> {
                         return Err(LostReason::Unconfirmed(localisations).into());
                     }
                     localisations += 1;
-                    at = self.localise(run, goal).await?;
+                    at = self.localise(run, goal, &mut unreached).await?;
                     continue;
                 }
             };
@@ -258,14 +264,17 @@ impl<'m> Navigator<'m> {
                     LegEnd::Arrived => {
                         from = next;
                         at = Some(next);
+                        unreached.clear();
                     }
                     LegEnd::Elsewhere(p) => {
                         planner.block(from, next)?;
                         at = Some(p);
+                        unreached.clear();
                         break;
                     }
                     LegEnd::Failed => {
                         planner.block(from, next)?;
+                        unreached.push(next);
                         at = None;
                         break;
                     }
@@ -289,28 +298,40 @@ impl<'m> Navigator<'m> {
     }
 
     /// Global localisation; then, unless the robot clearly stands at the best
-    /// place, a homing leg there with its check. The place the robot is at,
-    /// or `None` when the check failed (localise again).
+    /// place, a homing leg there with its check. The best place is the most
+    /// likely one not in `unreached` (the most likely of all when every
+    /// verified place is); a place the leg fails to reach joins `unreached`.
+    /// The place the robot is at, or `None` when the check failed (localise
+    /// again).
     async fn localise(
         &self,
         run: &mut Run<'_, '_>,
         goal: PlaceId,
+        unreached: &mut Vec<PlaceId>,
     ) -> Result<Option<PlaceId>, NavError> {
         let obs = run.robot.panorama.acquire(true).await?;
         let loc = self.map.recognizer().localize(&obs.features)?;
-        let Some(best) = loc.best() else {
+        let Some(first) = loc.best() else {
             return Err(LostReason::NoMatch {
                 features: obs.features.len(),
             }
             .into());
         };
+        let best = loc
+            .hypotheses
+            .iter()
+            .find(|h| !unreached.contains(&h.place))
+            .unwrap_or(first);
+        // Second choice is a guess among the ambiguous: the robot goes there
+        // and checks.
+        let ambiguous = loc.ambiguous || best.place != first.place;
         let (place, parallax) = (best.place, best.parallax);
-        let homing_there = loc.ambiguous || parallax > self.config.at_place_parallax;
+        let homing_there = ambiguous || parallax > self.config.at_place_parallax;
         run.emit(NavEvent::Localised {
             place: best.name.clone(),
             inliers: best.inliers,
             probability: best.probability,
-            ambiguous: loc.ambiguous,
+            ambiguous,
             parallax_deg: parallax.to_degrees(),
             homing_there,
         });
@@ -320,9 +341,18 @@ impl<'m> Navigator<'m> {
         }
         let arrival = self.arrival(place, goal);
         Ok(match self.leg(run, None, place, arrival).await? {
-            LegEnd::Arrived => Some(place),
-            LegEnd::Elsewhere(p) => Some(p),
-            LegEnd::Failed => None,
+            LegEnd::Arrived => {
+                unreached.clear();
+                Some(place)
+            }
+            LegEnd::Elsewhere(p) => {
+                unreached.clear();
+                Some(p)
+            }
+            LegEnd::Failed => {
+                unreached.push(place);
+                None
+            }
         })
     }
 
