@@ -9,6 +9,7 @@ use cataglyph_app::catchment::{measure, plot_place, CatchmentOptions};
 use cataglyph_app::navigate::Session;
 use cataglyph_app::world::scene_of;
 use cataglyph_homing::HomingSignal;
+use cataglyph_localize::LandmarkSource;
 use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
 
@@ -23,6 +24,9 @@ pub struct CatchmentArgs {
     /// Homing signals, comma-separated: alv, alv-matched, scale, essential, or all.
     #[arg(long, default_value = "alv-matched")]
     signal: String,
+    /// The landmarks alv-matched and scale home on: matches or inliers.
+    #[arg(long, default_value = "matches")]
+    landmarks: LandmarkSource,
     /// The outermost ring of starts, metres.
     #[arg(long, default_value = "1.5")]
     radius: f64,
@@ -66,6 +70,7 @@ pub fn run(args: CatchmentArgs) -> Result<()> {
     };
     let options = CatchmentOptions {
         signals: HomingSignal::parse_list(&args.signal).map_err(anyhow::Error::msg)?,
+        landmarks: args.landmarks,
         radius: args.radius,
         ring_step: args.ring_step,
         per_ring: args.per_ring,

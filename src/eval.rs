@@ -11,6 +11,7 @@ use cataglyph_core::Feature;
 use cataglyph_features::homing::{dataset_features, HomingEvaluation};
 use cataglyph_features::{DetectorKind, Extractor};
 use cataglyph_homing::{ElevationBand, HomingSignal};
+use cataglyph_localize::LandmarkSource;
 use clap::{Args, Subcommand};
 use indicatif::{ProgressBar, ProgressStyle};
 use plotters::prelude::*;
@@ -43,6 +44,9 @@ pub struct HomingArgs {
     /// The essential signal uses every feature: its rows are the same in every band.
     #[arg(long, default_value = "alv")]
     signal: String,
+    /// The landmarks alv-matched and scale home on: matches (every descriptor match) or inliers (the verified geometry's).
+    #[arg(long, default_value = "matches")]
+    landmarks: LandmarkSource,
     /// Elevation bands, comma-separated: all, upper, lower, deg:N.
     #[arg(long, default_value = "all")]
     band: String,
@@ -110,6 +114,7 @@ fn homing(args: HomingArgs) -> Result<()> {
             &features,
             &signals,
             &bands,
+            args.landmarks,
             homes.as_deref(),
             |done, total| {
                 bar.set_length(total as u64);

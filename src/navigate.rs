@@ -10,6 +10,7 @@ use anyhow::{bail, Context, Result};
 use cataglyph_app::navigate::{progress_line, Hardware, Job, RobotSpec, Session, SimNoise};
 use cataglyph_core::Pose2;
 use cataglyph_homing::ElevationBand;
+use cataglyph_localize::LandmarkSource;
 use cataglyph_nav::navigator::Observer;
 use cataglyph_nav::{HomingSignal, NavConfig};
 use clap::Args;
@@ -50,11 +51,15 @@ pub struct NavigateArgs {
     start: Option<Pose2>,
     /// What directs each leg and says "arrived": `essential` (the direction
     /// to the next place from the essential matrix against its signature),
-    /// `alv` (the paper's Average Landmark Vector alone) or `alv-matched`
+    /// `alv` (the paper's Average Landmark Vector alone), `alv-matched`
     /// (the ALV over the landmarks the panorama shares with the place's
-    /// signature).
+    /// signature) or `scale` (homing in scale space over the same landmarks).
     #[arg(long, default_value = "essential")]
     homing: HomingSignal,
+    /// The landmarks alv-matched and scale home on: `matches` (every
+    /// descriptor match) or `inliers` (those the verified geometry explains).
+    #[arg(long, default_value = "matches")]
+    landmarks: LandmarkSource,
     /// Which features home with the ALV: all, upper, lower, deg:N.
     #[arg(long, default_value = "deg:10")]
     band: ElevationBand,
@@ -104,6 +109,7 @@ pub fn run(args: NavigateArgs) -> Result<()> {
     let config = NavConfig {
         signal: args.homing,
         band: args.band,
+        landmarks: args.landmarks,
         seed: args.seed,
         max_duration: Duration::from_secs_f64(args.max_seconds),
         ..NavConfig::default()

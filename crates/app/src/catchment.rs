@@ -12,6 +12,7 @@ use std::sync::Arc;
 use anyhow::{bail, Result};
 use cataglyph_core::{PlaceId, Pose2};
 use cataglyph_homing::HomingSignal;
+use cataglyph_localize::LandmarkSource;
 use cataglyph_nav::NavConfig;
 use cataglyph_render::{Scene, World};
 use rand::{Rng, SeedableRng};
@@ -27,6 +28,8 @@ use crate::plot::{draw_world, floor_chart, PlotError};
 pub struct CatchmentOptions {
     /// The signals, each measured from the same starts.
     pub signals: Vec<HomingSignal>,
+    /// The landmarks the matched ALV and scale space home on.
+    pub landmarks: LandmarkSource,
     /// The outermost ring, metres.
     pub radius: f64,
     /// The innermost ring and the distance between rings, metres.
@@ -48,6 +51,7 @@ impl Default for CatchmentOptions {
     fn default() -> Self {
         Self {
             signals: vec![HomingSignal::AlvMatched],
+            landmarks: LandmarkSource::Matches,
             radius: 1.5,
             ring_step: 0.25,
             per_ring: 8,
@@ -192,7 +196,7 @@ fn home_once(
     world: &World,
     scene: &Arc<Scene>,
     attempt: Attempt<'_>,
-    returned_within: f64,
+    options: &CatchmentOptions,
 ) -> Result<CatchmentStart> {
     let Attempt {
         place: (place, pose, name),
@@ -203,6 +207,7 @@ fn home_once(
     let job = Job {
         config: NavConfig {
             signal,
+            landmarks: options.landmarks,
             confirm: false,
             seed,
             ..NavConfig::default()
@@ -231,7 +236,7 @@ fn home_once(
         .map(|w| (w[1].x - w[0].x).hypot(w[1].y - w[0].y))
         .sum();
     let distance = start.distance_to(&pose);
-    let returned = end.distance_to(&pose) <= returned_within;
+    let returned = end.distance_to(&pose) <= options.returned_within;
     Ok(CatchmentStart {
         place: name.to_string(),
         signal,
@@ -322,7 +327,7 @@ pub fn measure(
                     signal,
                     seed,
                 },
-                options.returned_within,
+                options,
             );
             progress(done.fetch_add(1, Ordering::Relaxed) + 1, total);
             s

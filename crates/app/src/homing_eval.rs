@@ -6,10 +6,11 @@
 //! - [`HomingSignal::Alv`]: the paper's ALV home vector (Eq. 5) of the band's
 //!   features ([`BandAlvs`]).
 //! - [`HomingSignal::AlvMatched`]: the ALV over the landmarks the two views
-//!   share ([`PlaceRecognizer::correspondences`], both bearings in the band),
-//!   [`matched_home_vector`].
+//!   share (by [`LandmarkSource`]: the descriptor matches,
+//!   [`PlaceRecognizer::correspondences`], or the verified geometry's
+//!   inliers; both bearings in the band), [`matched_vector`].
 //! - [`HomingSignal::Scale`]: the same landmarks in scale space,
-//!   [`scale_home_vector`], turned into the compass frame by i's heading.
+//!   [`scale_vector`], turned into the compass frame by i's heading.
 //! - [`HomingSignal::Essential`]: the direction of the best verified
 //!   hypothesis of i's features against j's signature
 //!   ([`PlaceRecognizer::localize_among`]), turned by i's heading. It uses
@@ -23,12 +24,13 @@
 
 use cataglyph_core::angle::wrap_pi;
 use cataglyph_core::dataset::Dataset;
-use cataglyph_core::{Bearing, Feature, PlaceId, Signature};
+use cataglyph_core::{Feature, PlaceId, Signature};
 use cataglyph_features::homing::{evaluate_directions, BandAlvs, HomingEvaluation};
-use cataglyph_homing::{
-    matched_home_vector, scale_home_vector, ElevationBand, HomingSignal, ScaledPair, Snapshot,
+use cataglyph_homing::{ElevationBand, HomingSignal};
+use cataglyph_localize::{
+    LandmarkPair, LandmarkSource, LocalizeError, PlaceRecognizer, RecognizerConfig,
 };
-use cataglyph_localize::{LandmarkPair, LocalizeError, PlaceRecognizer, RecognizerConfig};
+use cataglyph_nav::places::{in_band, matched_vector, scale_vector};
 
 /// One row of the table: a signal's figures in one band.
 #[derive(Debug, Clone)]
@@ -73,6 +75,7 @@ pub fn evaluate_signals(
     features: &[Vec<Feature>],
     signals: &[HomingSignal],
     bands: &[ElevationBand],
+    landmarks: LandmarkSource,
     homes: Option<&[usize]>,
     progress: impl Fn(usize, usize) + Sync,
 ) -> Result<Vec<SignalEvaluation>, HomingEvalError> {
@@ -111,17 +114,26 @@ pub fn evaluate_signals(
     let heading = |i: usize| dataset.entries[i].pose.heading;
     let directions = |i: usize, j: usize| -> Result<Vec<Option<f64>>, LocalizeError> {
         let (query, place) = (&features[i], PlaceId(j as u32));
-        let shared = match &recognizer {
-            Some(r) if shares => r.correspondences(query, place)?,
-            _ => Vec::new(),
-        };
-        let essential = match &recognizer {
-            Some(r) if verifies => r
+        let verified = match &recognizer {
+            Some(r) if verifies || (shares && landmarks == LandmarkSource::Inliers) => r
                 .localize_among(query, &[place])?
-                .best()
-                .map(|h| wrap_pi(h.direction + heading(i))),
+                .hypotheses
+                .into_iter()
+                .next(),
             _ => None,
         };
+        let shared = match (&recognizer, landmarks) {
+            (Some(_), LandmarkSource::Inliers) => verified
+                .as_ref()
+                .map(|h| h.landmarks.clone())
+                .unwrap_or_default(),
+            (Some(r), LandmarkSource::Matches) if shares => r.correspondences(query, place)?,
+            _ => Vec::new(),
+        };
+        let essential = verified
+            .as_ref()
+            .filter(|_| verifies)
+            .map(|h| wrap_pi(h.direction + heading(i)));
         let mut out = Vec::with_capacity(signals.len() * bands.len());
         for &signal in signals {
             for (b, &band) in bands.iter().enumerate() {
@@ -154,13 +166,6 @@ pub fn evaluate_signals(
         .collect())
 }
 
-/// The shared landmarks with both bearings in `band`.
-fn in_band(shared: &[LandmarkPair], band: ElevationBand) -> impl Iterator<Item = &LandmarkPair> {
-    shared
-        .iter()
-        .filter(move |p| band.contains(&p.query) && band.contains(&p.place))
-}
-
 /// The matched ALV's direction (compass frame) over the shared landmarks in
 /// `band`, the views taken at compass headings `here` and `home`.
 fn matched_direction(
@@ -169,29 +174,22 @@ fn matched_direction(
     here: f64,
     home: f64,
 ) -> Option<f64> {
-    let (now, then): (Vec<Bearing>, Vec<Bearing>) =
-        in_band(shared, band).map(|p| (p.query, p.place)).unzip();
-    let pairs: Vec<(usize, usize)> = (0..now.len()).map(|k| (k, k)).collect();
-    matched_home_vector(
-        &Snapshot::new(now, here),
-        &Snapshot::new(then, home),
-        &pairs,
-    )
-    .ok()?
-    .direction()
+    matched_vector(&banded(shared, band), here, home)?.direction()
 }
 
 /// The scale-space direction (compass frame) over the shared landmarks in
 /// `band`, the current view taken at compass heading `here`.
 fn scale_direction(shared: &[LandmarkPair], band: ElevationBand, here: f64) -> Option<f64> {
-    let pairs: Vec<ScaledPair> = in_band(shared, band)
-        .map(|p| ScaledPair {
-            bearing: p.query,
-            current_scale: p.query_scale,
-            home_scale: p.place_scale,
-        })
-        .collect();
-    scale_home_vector(&pairs).ok()?.rotated(here).direction()
+    scale_vector(&banded(shared, band), here)?.direction()
+}
+
+/// The shared landmarks with both bearings in `band`.
+fn banded(shared: &[LandmarkPair], band: ElevationBand) -> Vec<LandmarkPair> {
+    shared
+        .iter()
+        .filter(|p| in_band(p, band))
+        .copied()
+        .collect()
 }
 
 #[cfg(test)]
@@ -199,6 +197,7 @@ mod tests {
     use super::*;
     use cataglyph_core::dataset::{DatasetEntry, DatasetInfo};
     use cataglyph_core::geometry::ImageGeometry;
+    use cataglyph_core::Bearing;
     use cataglyph_core::{Descriptor, Pose2};
     use std::f64::consts::PI;
 
@@ -274,6 +273,7 @@ mod tests {
             &features,
             &HomingSignal::ALL,
             &[ElevationBand::All],
+            LandmarkSource::Matches,
             None,
             |_, _| {},
         )
@@ -312,6 +312,7 @@ mod tests {
                 HomingSignal::Essential,
             ],
             &[ElevationBand::All, narrow],
+            LandmarkSource::Matches,
             Some(&[1]),
             |_, _| {},
         )
@@ -342,6 +343,7 @@ mod tests {
             &features,
             &[HomingSignal::Alv, HomingSignal::Scale],
             &[ElevationBand::All],
+            LandmarkSource::Matches,
             None,
             |_, _| {},
         )
@@ -352,6 +354,7 @@ mod tests {
             &features,
             &[HomingSignal::Alv],
             &[ElevationBand::All],
+            LandmarkSource::Matches,
             None,
             |_, _| {},
         )
@@ -362,6 +365,7 @@ mod tests {
             &features[..1],
             &[HomingSignal::Alv],
             &[ElevationBand::All],
+            LandmarkSource::Matches,
             None,
             |_, _| {},
         )

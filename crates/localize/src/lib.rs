@@ -47,7 +47,8 @@ pub use error::LocalizeError;
 
 pub use cataglyph_core::Duplicates;
 pub use recognition::{
-    GeometryModel, Hypothesis, LandmarkPair, Localization, PlaceRecognizer, RecognizerConfig,
+    GeometryModel, Hypothesis, LandmarkPair, LandmarkSource, Localization, PlaceRecognizer,
+    RecognizerConfig,
 };
 
 /// Descriptor sets for the unit tests.

@@ -128,6 +128,9 @@ pub struct Hypothesis {
     pub parallax: f64,
     /// The full relative pose (query = first panorama, place = second).
     pub pose: RelativePose,
+    /// The matches the verified geometry explains (its inliers), as the
+    /// landmarks the two views share.
+    pub landmarks: Vec<LandmarkPair>,
 }
 
 /// The ranked hypotheses for one query.
@@ -175,6 +178,43 @@ pub struct PlaceRecognizer {
     places: Vec<Place>,
     index: Option<InvertedIndex>,
     config: RecognizerConfig,
+}
+
+/// Which of the descriptor matches between two views count as the landmarks
+/// they share.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum LandmarkSource {
+    /// Every match that passes the ratio test and the mutual check.
+    #[default]
+    Matches,
+    /// The matches that the verified two-view geometry explains (the best
+    /// hypothesis's inliers): repeated structure that matches the wrong
+    /// copy is left out; nothing when nothing verifies.
+    Inliers,
+}
+
+impl LandmarkSource {
+    /// The name on the command line.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Matches => "matches",
+            Self::Inliers => "inliers",
+        }
+    }
+}
+
+impl std::str::FromStr for LandmarkSource {
+    type Err = String;
+
+    fn from_str(s: &str) -> Result<Self, String> {
+        match s {
+            "matches" => Ok(Self::Matches),
+            "inliers" => Ok(Self::Inliers),
+            _ => Err(format!(
+                "shared landmarks '{s}': expected matches or inliers"
+            )),
+        }
+    }
 }
 
 /// A signature's descriptors with the unit bearing and the angular size of
@@ -314,14 +354,14 @@ impl PlaceRecognizer {
     /// query's frame). No descriptor in the query gives no hypothesis; a
     /// descriptor length that differs from the map's is an error.
     pub fn localize(&self, query: &[Feature]) -> Result<Localization, LocalizeError> {
-        let Some((descriptors, bearings, _)) = self.query(query)? else {
+        let Some(described) = self.query(query)? else {
             return Ok(Localization::default());
         };
         let candidates: Vec<usize> = match (&self.index, self.config.shortlist) {
-            (Some(index), Some(k)) => index.shortlist(&descriptors, k),
+            (Some(index), Some(k)) => index.shortlist(&described.0, k),
             _ => (0..self.places.len()).collect(),
         };
-        Ok(self.rank(&descriptors, &bearings, candidates))
+        Ok(self.rank(&described, candidates))
     }
 
     /// The ranking of [`Self::localize`] among the given places only (ids;
@@ -332,7 +372,7 @@ impl PlaceRecognizer {
         query: &[Feature],
         places: &[PlaceId],
     ) -> Result<Localization, LocalizeError> {
-        let Some((descriptors, bearings, _)) = self.query(query)? else {
+        let Some(described) = self.query(query)? else {
             return Ok(Localization::default());
         };
         let candidates: Vec<usize> = self
@@ -342,7 +382,7 @@ impl PlaceRecognizer {
             .filter(|(_, p)| places.contains(&p.id))
             .map(|(i, _)| i)
             .collect();
-        Ok(self.rank(&descriptors, &bearings, candidates))
+        Ok(self.rank(&described, candidates))
     }
 
     /// The landmarks a query shares with one place: each feature of `query`
@@ -376,6 +416,27 @@ impl PlaceRecognizer {
         )
     }
 
+    /// The landmarks a query shares with one place, by `source`: the
+    /// descriptor matches ([`Self::correspondences`]) or the inliers of the
+    /// verified geometry (empty when nothing verifies).
+    pub fn shared_landmarks(
+        &self,
+        query: &[Feature],
+        place: PlaceId,
+        source: LandmarkSource,
+    ) -> Result<Vec<LandmarkPair>, LocalizeError> {
+        match source {
+            LandmarkSource::Matches => self.correspondences(query, place),
+            LandmarkSource::Inliers => Ok(self
+                .localize_among(query, &[place])?
+                .hypotheses
+                .into_iter()
+                .next()
+                .map(|h| h.landmarks)
+                .unwrap_or_default()),
+        }
+    }
+
     /// The query's descriptors and bearings, checked against the map's
     /// descriptor length; `None` without a descriptor.
     fn query(&self, query: &[Feature]) -> Result<Option<Described>, LocalizeError> {
@@ -396,15 +457,10 @@ impl PlaceRecognizer {
     }
 
     /// Verifies the candidate places (indices) and ranks them.
-    fn rank(
-        &self,
-        descriptors: &DescriptorSet,
-        bearings: &[Vector3<f64>],
-        candidates: Vec<usize>,
-    ) -> Localization {
+    fn rank(&self, query: &Described, candidates: Vec<usize>) -> Localization {
         let mut hypotheses: Vec<Hypothesis> = candidates
             .into_iter()
-            .filter_map(|i| self.verify(descriptors, bearings, &self.places[i]))
+            .filter_map(|i| self.verify(query, &self.places[i]))
             .filter(|h| h.inliers >= self.config.min_inliers)
             .collect();
         hypotheses.sort_by(|a, b| b.inliers.cmp(&a.inliers).then(a.place.cmp(&b.place)));
@@ -425,12 +481,8 @@ impl PlaceRecognizer {
     }
 
     /// Matches the query against one place and verifies the matches.
-    fn verify(
-        &self,
-        descriptors: &DescriptorSet,
-        bearings: &[Vector3<f64>],
-        place: &Place,
-    ) -> Option<Hypothesis> {
+    fn verify(&self, query: &Described, place: &Place) -> Option<Hypothesis> {
+        let (descriptors, bearings, scales) = query;
         let matches = match_descriptors(descriptors, &place.descriptors, &self.config.matching);
         // Fewer matches than the inliers a hypothesis needs: no RANSAC can
         // help, and on a handful of chance matches it would run to its limit.
@@ -489,6 +541,18 @@ impl PlaceRecognizer {
         if inliers.len() < self.config.min_inliers {
             return None;
         }
+        let landmarks = inliers
+            .iter()
+            .filter_map(|&i| {
+                let m = &matches[i];
+                Some(LandmarkPair {
+                    query: Bearing::from_vector(&bearings[m.query])?,
+                    place: Bearing::from_vector(&place.bearings[m.train])?,
+                    query_scale: scales[m.query],
+                    place_scale: place.scales[m.train],
+                })
+            })
+            .collect();
         let mut parallax: Vec<f64> = inliers
             .iter()
             .map(|&i| (pose.rotation() * data[i].first).angle(&data[i].second))
@@ -504,6 +568,7 @@ impl PlaceRecognizer {
             heading: pose.heading(),
             direction: pose.direction_azimuth(),
             pose,
+            landmarks,
         })
     }
 }

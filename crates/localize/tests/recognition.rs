@@ -330,3 +330,37 @@ fn localising_among_a_few_places_ranks_only_those() {
         .hypotheses
         .is_empty());
 }
+
+#[test]
+fn the_inliers_are_the_shared_landmarks_the_geometry_explains() {
+    use cataglyph_localize::LandmarkSource;
+    let w = world(8);
+    let signatures = map(&w);
+    let recognizer = PlaceRecognizer::new(&signatures, RecognizerConfig::default()).unwrap();
+    let mut rng = ChaCha8Rng::seed_from_u64(8);
+    let features = query(&w, &grid_pose(12), &mut rng);
+    let matches = recognizer
+        .shared_landmarks(&features, PlaceId(13), LandmarkSource::Matches)
+        .unwrap();
+    let inliers = recognizer
+        .shared_landmarks(&features, PlaceId(13), LandmarkSource::Inliers)
+        .unwrap();
+    let verified = recognizer
+        .localize_among(&features, &[PlaceId(13)])
+        .unwrap();
+    let h = verified.best().unwrap();
+    // The inliers are the hypothesis's, each one of the matches.
+    assert_eq!(inliers.len(), h.inliers);
+    assert_eq!(inliers, h.landmarks);
+    assert!(!inliers.is_empty() && inliers.len() <= matches.len());
+    assert!(inliers.iter().all(|p| matches.contains(p)));
+    // An unknown place shares nothing, either way.
+    for source in [LandmarkSource::Matches, LandmarkSource::Inliers] {
+        assert!(recognizer
+            .shared_landmarks(&features, PlaceId(999), source)
+            .unwrap()
+            .is_empty());
+    }
+    assert_eq!("inliers".parse(), Ok(LandmarkSource::Inliers));
+    assert!("all".parse::<LandmarkSource>().is_err());
+}

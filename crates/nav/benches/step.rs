@@ -11,8 +11,9 @@ use std::sync::Arc;
 
 use cataglyph_core::Pose2;
 use cataglyph_features::Extractor;
-use cataglyph_localize::RecognizerConfig;
+use cataglyph_localize::{LandmarkSource, RecognizerConfig};
 use cataglyph_map::Map;
+use cataglyph_nav::places::{matched_vector, scale_vector};
 use cataglyph_nav::source::frame_to_gray;
 use cataglyph_nav::{MapCamera, NavConfig, NavMap};
 use cataglyph_render::{presets, Scene, TextureSearch};
@@ -62,18 +63,21 @@ fn step(c: &mut Criterion) {
         })
     });
     let band = NavConfig::default().band;
+    let home = nav.place(target).unwrap().compass;
     g.bench_function("matched ALV home vector against the next place", |b| {
         b.iter(|| {
-            nav.matched_home_vector(&features, target, band, 0.5)
-                .unwrap()
-                .unwrap()
+            let pairs = nav
+                .shared_landmarks(&features, target, band, LandmarkSource::Matches)
+                .unwrap();
+            matched_vector(&pairs, 0.5, home).unwrap()
         })
     });
     g.bench_function("scale-space home vector against the next place", |b| {
         b.iter(|| {
-            nav.scale_home_vector(&features, target, band, 0.5)
-                .unwrap()
-                .unwrap()
+            let pairs = nav
+                .shared_landmarks(&features, target, band, LandmarkSource::Matches)
+                .unwrap();
+            scale_vector(&pairs, 0.5).unwrap()
         })
     });
     g.bench_function("localise among all 36 places", |b| {

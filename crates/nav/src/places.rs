@@ -8,7 +8,7 @@ use cataglyph_homing::{
     matched_home_vector, scale_home_vector, ElevationBand, HomeVector, ScaledPair, Snapshot,
 };
 use cataglyph_localize::vocabulary::{Vocabulary, FORMAT};
-use cataglyph_localize::{LandmarkPair, PlaceRecognizer, RecognizerConfig};
+use cataglyph_localize::{LandmarkPair, LandmarkSource, PlaceRecognizer, RecognizerConfig};
 use cataglyph_map::Map;
 use cataglyph_planner::Planner;
 
@@ -128,68 +128,54 @@ impl NavMap {
     }
 
     /// The landmarks that `features` (a live panorama, with descriptors)
-    /// share with the place `to`, those in `band` on both sides; empty for
-    /// an unknown place or a panorama without descriptors.
+    /// share with the place `to` by `source`, those in `band` on both sides;
+    /// empty for an unknown place or a panorama without descriptors.
     pub fn shared_landmarks(
         &self,
         features: &[Feature],
         to: PlaceId,
         band: ElevationBand,
+        source: LandmarkSource,
     ) -> Result<Vec<LandmarkPair>, NavError> {
-        Ok(self
-            .recognizer
-            .correspondences(features, to)?
-            .into_iter()
-            .filter(|p| band.contains(&p.query) && band.contains(&p.place))
-            .collect())
+        let mut pairs = self.recognizer.shared_landmarks(features, to, source)?;
+        pairs.retain(|p| in_band(p, band));
+        Ok(pairs)
     }
+}
 
-    /// The ALV home vector over the landmarks shared with the place `to`
-    /// ([`cataglyph_homing::matched_home_vector`]), in the compass frame, for
-    /// a panorama taken at compass heading `compass`; `None` without a shared
-    /// landmark.
-    pub fn matched_home_vector(
-        &self,
-        features: &[Feature],
-        to: PlaceId,
-        band: ElevationBand,
-        compass: f64,
-    ) -> Result<Option<HomeVector>, NavError> {
-        let place = self.place(to).ok_or(MapProblem::NoPlaceId(to))?;
-        let (here, there): (Vec<Bearing>, Vec<Bearing>) = self
-            .shared_landmarks(features, to, band)?
-            .into_iter()
-            .map(|p| (p.query, p.place))
-            .unzip();
-        let pairs: Vec<(usize, usize)> = (0..here.len()).map(|i| (i, i)).collect();
-        Ok(matched_home_vector(
-            &Snapshot::new(here, compass),
-            &Snapshot::new(there, place.compass),
-            &pairs,
-        )
-        .ok())
-    }
+/// Whether both bearings of a shared landmark lie in `band`.
+pub fn in_band(pair: &LandmarkPair, band: ElevationBand) -> bool {
+    band.contains(&pair.query) && band.contains(&pair.place)
+}
 
-    /// The scale-space home vector towards the place `to`
-    /// ([`cataglyph_homing::scale_home_vector`]) over the shared landmarks,
-    /// turned into the compass frame by `compass` (the direction itself needs
-    /// no compass); `None` without a shared landmark that has a size.
-    pub fn scale_home_vector(
-        &self,
-        features: &[Feature],
-        to: PlaceId,
-        band: ElevationBand,
-        compass: f64,
-    ) -> Result<Option<HomeVector>, NavError> {
-        let pairs: Vec<ScaledPair> = self
-            .shared_landmarks(features, to, band)?
-            .into_iter()
-            .map(|p| ScaledPair {
-                bearing: p.query,
-                current_scale: p.query_scale,
-                home_scale: p.place_scale,
-            })
-            .collect();
-        Ok(scale_home_vector(&pairs).ok().map(|v| v.rotated(compass)))
-    }
+/// The ALV home vector over shared landmarks
+/// ([`cataglyph_homing::matched_home_vector`]), in the compass frame, the
+/// current view taken at compass heading `here` and the home view at
+/// `home`; `None` without a landmark.
+pub fn matched_vector(pairs: &[LandmarkPair], here: f64, home: f64) -> Option<HomeVector> {
+    let (now, then): (Vec<Bearing>, Vec<Bearing>) =
+        pairs.iter().map(|p| (p.query, p.place)).unzip();
+    let index: Vec<(usize, usize)> = (0..now.len()).map(|i| (i, i)).collect();
+    matched_home_vector(
+        &Snapshot::new(now, here),
+        &Snapshot::new(then, home),
+        &index,
+    )
+    .ok()
+}
+
+/// The scale-space home vector over shared landmarks
+/// ([`cataglyph_homing::scale_home_vector`]), turned into the compass frame
+/// by the current view's heading `here` (the direction itself needs no
+/// compass); `None` without a landmark that has a size.
+pub fn scale_vector(pairs: &[LandmarkPair], here: f64) -> Option<HomeVector> {
+    let scaled: Vec<ScaledPair> = pairs
+        .iter()
+        .map(|p| ScaledPair {
+            bearing: p.query,
+            current_scale: p.query_scale,
+            home_scale: p.place_scale,
+        })
+        .collect();
+    scale_home_vector(&scaled).ok().map(|v| v.rotated(here))
 }

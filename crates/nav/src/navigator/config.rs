@@ -4,6 +4,7 @@
 use std::time::Duration;
 
 use cataglyph_homing::{ElevationBand, HomingSignal};
+use cataglyph_localize::LandmarkSource;
 
 use crate::motion::DriveConfig;
 use crate::{ConfigProblem, NavError};
@@ -27,6 +28,10 @@ pub struct NavConfig {
     pub via_arrival_step: f64,
     /// Which features home (Section 4.2: a band about the horizon homes best).
     pub band: ElevationBand,
+    /// Which matches count as the landmarks the matched ALV and scale space
+    /// home on: every descriptor match (the default) or the verified
+    /// geometry's inliers.
+    pub landmarks: LandmarkSource,
     /// Empty projections in a row that a leg survives (the paper: five).
     pub max_empty_in_row: u32,
     /// Steps after which a leg has failed.
@@ -57,6 +62,7 @@ impl Default for NavConfig {
             arrival_step: 0.07,
             via_arrival_step: 0.13,
             band: ElevationBand::AboutHorizon(10f64.to_radians()),
+            landmarks: LandmarkSource::default(),
             max_empty_in_row: 5,
             max_steps_per_leg: 40,
             max_relocalisations: 6,

@@ -381,6 +381,7 @@ impl<'m> Navigator<'m> {
                 place: &target.name,
                 home,
                 band,
+                landmarks: self.config.landmarks,
                 arrival_parallax: arrival.parallax,
                 max_empty_in_row: self.config.max_empty_in_row,
             },

@@ -17,10 +17,11 @@
 use cataglyph_core::angle::wrap_pi;
 use cataglyph_core::{Feature, PlaceId};
 use cataglyph_homing::{ElevationBand, HomingController, HomingFailure, Snapshot, Step, StepKind};
-use cataglyph_localize::Hypothesis;
+use cataglyph_localize::{Hypothesis, LandmarkSource};
 use rand_chacha::ChaCha8Rng;
 
 use super::HomingSignal;
+use crate::places::{in_band, matched_vector, scale_vector};
 use crate::{MapProblem, NavError, NavMap};
 
 /// What a step sees: the panorama's features, the snapshot of those in the
@@ -206,6 +207,9 @@ pub(super) struct SharedLandmarkStep<'m> {
     map: &'m NavMap,
     to: PlaceId,
     band: ElevationBand,
+    landmarks: LandmarkSource,
+    /// The compass heading the target's panorama was taken at.
+    home_heading: f64,
     arrival_parallax: f64,
     signal: HomingSignal,
     controller: HomingController,
@@ -228,11 +232,23 @@ impl StepSource for SharedLandmarkStep<'_> {
         {
             return Ok(Decision::Arrived);
         }
-        let (map, features, to, band, compass) =
-            (self.map, input.features, self.to, self.band, input.compass);
+        let pairs = match (self.landmarks, &verified) {
+            // The verification just run gave the inliers.
+            (LandmarkSource::Inliers, Some(h)) => h
+                .landmarks
+                .iter()
+                .filter(|p| in_band(p, self.band))
+                .copied()
+                .collect(),
+            (LandmarkSource::Inliers, None) => Vec::new(),
+            (LandmarkSource::Matches, _) => {
+                self.map
+                    .shared_landmarks(input.features, self.to, self.band, self.landmarks)?
+            }
+        };
         let vector = match self.signal {
-            HomingSignal::Scale => map.scale_home_vector(features, to, band, compass)?,
-            _ => map.matched_home_vector(features, to, band, compass)?,
+            HomingSignal::Scale => scale_vector(&pairs, input.compass),
+            _ => matched_vector(&pairs, input.compass, self.home_heading),
         };
         match self.controller.step_from(vector, input.rng) {
             Ok(s) => Ok(Decision::Move(Move {
@@ -256,6 +272,8 @@ pub(super) struct Leg<'m, 'a> {
     pub home: Snapshot,
     /// The homing band.
     pub band: ElevationBand,
+    /// Which matches are the shared landmarks.
+    pub landmarks: LandmarkSource,
     /// The essential signal's arrival parallax, radians.
     pub arrival_parallax: f64,
     /// Empty projections allowed in a row.
@@ -264,6 +282,7 @@ pub(super) struct Leg<'m, 'a> {
 
 /// The step source of `signal` for `leg`.
 pub(super) fn for_leg<'m>(signal: HomingSignal, leg: Leg<'m, '_>) -> Box<dyn StepSource + 'm> {
+    let home_heading = leg.home.heading;
     let alv = AlvStep::new(leg.home, leg.place, leg.max_empty_in_row);
     match signal {
         HomingSignal::Alv => Box::new(alv),
@@ -271,6 +290,8 @@ pub(super) fn for_leg<'m>(signal: HomingSignal, leg: Leg<'m, '_>) -> Box<dyn Ste
             map: leg.map,
             to: leg.to,
             band: leg.band,
+            landmarks: leg.landmarks,
+            home_heading,
             arrival_parallax: leg.arrival_parallax,
             signal,
             controller: HomingController::new(leg.max_empty_in_row),
