@@ -4,8 +4,9 @@
 //! of places through the map's graph, and homes from node to node, each
 //! arrival checked by matching the place's signature. A leg is directed by a
 //! homing signal ([`HomingSignal`]): the essential-matrix direction to the
-//! next place by default, or the paper's Average Landmark Vector (Section
-//! 2.4). It runs on the traits of `cataglyph-robot`, so the same loop drives
+//! next place by default, the paper's Average Landmark Vector (Section 2.4),
+//! the ALV over the landmarks shared with the next place's signature, or
+//! homing in scale space over them. It runs on the traits of `cataglyph-robot`, so the same loop drives
 //! the Pioneer over P2OS, the protocol simulators over a pseudo-terminal, and
 //! the simulated robot of `cataglyph-sim`.
 //!
@@ -13,7 +14,8 @@
 //!   camera, or a pan-tilt sweep ([`sweep`]);
 //! - [`motion`]: turning and driving a distance with velocity commands;
 //! - [`camera`]: how the map's panoramas were taken ([`MapCamera`]);
-//! - [`places`]: the map as the loop uses it ([`NavMap`]);
+//! - [`places`]: the map as the loop uses it ([`NavMap`]), and the home
+//!   vectors over shared landmarks;
 //! - [`navigator`]: the loop ([`Navigator`]), its events and report.
 #![deny(missing_docs)]
 

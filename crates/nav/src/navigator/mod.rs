@@ -1,6 +1,7 @@
 //! The loop: localise, plan, and home from node to node by a homing signal
 //! ([`HomingSignal`]: the essential-matrix direction by default, the paper's
-//! ALV, or the ALV over the landmarks shared with the target's signature).
+//! ALV, the ALV over the landmarks shared with the target's signature, or
+//! scale space over them; each with its own arrival rule, see `step.rs`).
 //!
 //! States (see `docs/architecture.md`):
 //! - **Localise**: a panorama with descriptors against every signature. No
@@ -12,11 +13,13 @@
 //! - **Plan**: the shortest path of places to the goal, avoiding the edges
 //!   that failed during this run.
 //! - **Leg**: home to the next place in steps: panorama, direction, turn,
-//!   drive. The direction is the essential matrix's towards the place (by
-//!   default; arrival when the verified matches show no parallax) or the ALV
-//!   home vector (Eq. 3, 5), compass-aligned, whose step halves whenever it
-//!   turns back (the robot passed the place) and which says "arrived" when the
-//!   step falls below the arrival step.
+//!   drive. The step halves whenever the direction turns back (the robot
+//!   passed the place). The direction is the signal's: the essential
+//!   matrix's towards the place (by default; arrival when the verified
+//!   matches show no parallax), the ALV home vector (Eq. 3, 5),
+//!   compass-aligned, which says "arrived" when the step falls below the
+//!   arrival step, or the matched ALV's or scale space's, which arrive by
+//!   the parallax and whose step stops halving at half the arrival step.
 //! - **Confirm**: the panorama at arrival matched against the place and its
 //!   neighbours: the place itself must win. Another place winning, no match,
 //!   a blocked drive or an exhausted step budget: the edge is blocked, the
