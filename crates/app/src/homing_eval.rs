@@ -28,7 +28,7 @@ use cataglyph_core::{Feature, PlaceId, Signature};
 use cataglyph_features::homing::{evaluate_directions, BandAlvs, HomingEvaluation};
 use cataglyph_homing::{ElevationBand, HomingSignal};
 use cataglyph_localize::{
-    LandmarkPair, LandmarkSource, LocalizeError, PlaceRecognizer, RecognizerConfig,
+    LandmarkPair, LandmarkSource, LocalizeError, PlaceEvidence, PlaceRecognizer, RecognizerConfig,
 };
 use cataglyph_nav::places::{in_band, matched_vector, scale_vector};
 
@@ -114,21 +114,24 @@ pub fn evaluate_signals(
     let heading = |i: usize| dataset.entries[i].pose.heading;
     let directions = |i: usize, j: usize| -> Result<Vec<Option<f64>>, LocalizeError> {
         let (query, place) = (&features[i], PlaceId(j as u32));
-        let verified = match &recognizer {
-            Some(r) if verifies || (shares && landmarks == LandmarkSource::Inliers) => r
-                .localize_among(query, &[place])?
-                .hypotheses
-                .into_iter()
-                .next(),
-            _ => None,
+        // One matching per pair serves every signal.
+        let evidence = match &recognizer {
+            Some(r) if verifies || (shares && landmarks == LandmarkSource::Inliers) => {
+                r.against(query, place)?
+            }
+            Some(r) if shares => PlaceEvidence {
+                landmarks: r.correspondences(query, place)?,
+                verified: None,
+            },
+            _ => PlaceEvidence::default(),
         };
-        let shared = match (&recognizer, landmarks) {
-            (Some(_), LandmarkSource::Inliers) => verified
+        let verified = evidence.verified;
+        let shared = match landmarks {
+            LandmarkSource::Matches => evidence.landmarks,
+            LandmarkSource::Inliers => verified
                 .as_ref()
                 .map(|h| h.landmarks.clone())
                 .unwrap_or_default(),
-            (Some(r), LandmarkSource::Matches) if shares => r.correspondences(query, place)?,
-            _ => Vec::new(),
         };
         let essential = verified
             .as_ref()

@@ -18,7 +18,7 @@ use crate::essential::refine::{refine, Motion};
 use crate::essential::{
     Correspondence, EightPoint, PlanarLinear, PlanarTwoPoint, RelativePose, RotationOnly,
 };
-use crate::matching::{match_descriptors, DescriptorSet, MatchConfig};
+use crate::matching::{match_descriptors, DescriptorSet, Match, MatchConfig};
 use crate::ransac::{ransac, Consensus, Estimator, RansacConfig};
 use crate::vocabulary::{InvertedIndex, Vocabulary, VocabularyConfig};
 use crate::LocalizeError;
@@ -221,6 +221,31 @@ impl std::str::FromStr for LandmarkSource {
 /// each one's feature.
 type Described = (DescriptorSet, Vec<Vector3<f64>>, Vec<f64>);
 
+/// The matches of a query with `place` as landmark pairs.
+fn landmark_pairs(query: &Described, place: &Place, matches: &[Match]) -> Vec<LandmarkPair> {
+    let (_, bearings, scales) = query;
+    matches
+        .iter()
+        .filter_map(|m| {
+            Some(LandmarkPair {
+                query: Bearing::from_vector(&bearings[m.query])?,
+                place: Bearing::from_vector(&place.bearings[m.train])?,
+                query_scale: scales[m.query],
+                place_scale: place.scales[m.train],
+            })
+        })
+        .collect()
+}
+
+/// What one place shares with a query ([`PlaceRecognizer::against`]).
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct PlaceEvidence {
+    /// Every descriptor match (ratio test, mutual check) as a landmark pair.
+    pub landmarks: Vec<LandmarkPair>,
+    /// The verified hypothesis, when the geometry explains enough matches.
+    pub verified: Option<Hypothesis>,
+}
+
 /// The descriptors of `features` and the unit bearings of the same features,
 /// one feature of each group of duplicates (see [`Duplicates`]).
 fn described(
@@ -398,22 +423,38 @@ impl PlaceRecognizer {
         let Some(p) = self.places.iter().find(|p| p.id == place) else {
             return Ok(Vec::new());
         };
-        let Some((descriptors, bearings, scales)) = self.query(query)? else {
+        let Some(described) = self.query(query)? else {
             return Ok(Vec::new());
         };
-        Ok(
-            match_descriptors(&descriptors, &p.descriptors, &self.config.matching)
-                .into_iter()
-                .filter_map(|m| {
-                    Some(LandmarkPair {
-                        query: Bearing::from_vector(&bearings[m.query])?,
-                        place: Bearing::from_vector(&p.bearings[m.train])?,
-                        query_scale: scales[m.query],
-                        place_scale: p.scales[m.train],
-                    })
-                })
-                .collect(),
-        )
+        let matches = self.matches(&described, p);
+        Ok(landmark_pairs(&described, p, &matches))
+    }
+
+    /// One place against a query, matched once: the landmarks they share
+    /// ([`Self::correspondences`]) and the verified hypothesis, if any
+    /// ([`Self::localize_among`] of that place alone: its inliers are
+    /// among the landmarks). Nothing for a query without descriptors or an
+    /// unknown place.
+    pub fn against(
+        &self,
+        query: &[Feature],
+        place: PlaceId,
+    ) -> Result<PlaceEvidence, LocalizeError> {
+        let Some(p) = self.places.iter().find(|p| p.id == place) else {
+            return Ok(PlaceEvidence::default());
+        };
+        let Some(described) = self.query(query)? else {
+            return Ok(PlaceEvidence::default());
+        };
+        let matches = self.matches(&described, p);
+        let verified = self.verify(&described, p, &matches).map(|h| Hypothesis {
+            probability: 1.0,
+            ..h
+        });
+        Ok(PlaceEvidence {
+            landmarks: landmark_pairs(&described, p, &matches),
+            verified,
+        })
     }
 
     /// The landmarks a query shares with one place, by `source`: the
@@ -428,10 +469,8 @@ impl PlaceRecognizer {
         match source {
             LandmarkSource::Matches => self.correspondences(query, place),
             LandmarkSource::Inliers => Ok(self
-                .localize_among(query, &[place])?
-                .hypotheses
-                .into_iter()
-                .next()
+                .against(query, place)?
+                .verified
                 .map(|h| h.landmarks)
                 .unwrap_or_default()),
         }
@@ -460,8 +499,10 @@ impl PlaceRecognizer {
     fn rank(&self, query: &Described, candidates: Vec<usize>) -> Localization {
         let mut hypotheses: Vec<Hypothesis> = candidates
             .into_iter()
-            .filter_map(|i| self.verify(query, &self.places[i]))
-            .filter(|h| h.inliers >= self.config.min_inliers)
+            .filter_map(|i| {
+                let place = &self.places[i];
+                self.verify(query, place, &self.matches(query, place))
+            })
             .collect();
         hypotheses.sort_by(|a, b| b.inliers.cmp(&a.inliers).then(a.place.cmp(&b.place)));
         let total: usize = hypotheses.iter().map(|h| h.inliers).sum();
@@ -481,9 +522,15 @@ impl PlaceRecognizer {
     }
 
     /// Matches the query against one place and verifies the matches.
-    fn verify(&self, query: &Described, place: &Place) -> Option<Hypothesis> {
-        let (descriptors, bearings, scales) = query;
-        let matches = match_descriptors(descriptors, &place.descriptors, &self.config.matching);
+    /// The query's descriptor matches with `place`.
+    fn matches(&self, query: &Described, place: &Place) -> Vec<Match> {
+        match_descriptors(&query.0, &place.descriptors, &self.config.matching)
+    }
+
+    /// Verifies `matches` of the query with `place`: the hypothesis when the
+    /// geometry explains at least the minimum of inliers.
+    fn verify(&self, query: &Described, place: &Place, matches: &[Match]) -> Option<Hypothesis> {
+        let bearings = &query.1;
         // Fewer matches than the inliers a hypothesis needs: no RANSAC can
         // help, and on a handful of chance matches it would run to its limit.
         if matches.len() < self.config.min_inliers {
@@ -541,18 +588,8 @@ impl PlaceRecognizer {
         if inliers.len() < self.config.min_inliers {
             return None;
         }
-        let landmarks = inliers
-            .iter()
-            .filter_map(|&i| {
-                let m = &matches[i];
-                Some(LandmarkPair {
-                    query: Bearing::from_vector(&bearings[m.query])?,
-                    place: Bearing::from_vector(&place.bearings[m.train])?,
-                    query_scale: scales[m.query],
-                    place_scale: place.scales[m.train],
-                })
-            })
-            .collect();
+        let explained: Vec<Match> = inliers.iter().map(|&i| matches[i]).collect();
+        let landmarks = landmark_pairs(query, place, &explained);
         let mut parallax: Vec<f64> = inliers
             .iter()
             .map(|&i| (pose.rotation() * data[i].first).angle(&data[i].second))

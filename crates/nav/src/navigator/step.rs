@@ -17,7 +17,7 @@
 use cataglyph_core::angle::wrap_pi;
 use cataglyph_core::{Feature, PlaceId};
 use cataglyph_homing::{ElevationBand, HomingController, HomingFailure, Snapshot, Step, StepKind};
-use cataglyph_localize::{Hypothesis, LandmarkSource};
+use cataglyph_localize::{Hypothesis, LandmarkPair, LandmarkSource};
 use rand_chacha::ChaCha8Rng;
 
 use super::HomingSignal;
@@ -197,10 +197,9 @@ impl StepSource for EssentialStep<'_> {
 }
 
 /// A signal over the landmarks the panorama shares with the target's
-/// signature: the matched ALV ([`NavMap::matched_home_vector`]: the same
-/// landmarks on both sides, so that the home vector descends a convex
-/// function whose minimum is the place) or scale space
-/// ([`NavMap::scale_home_vector`]). Arrival when the verified matches show
+/// signature: the matched ALV ([`matched_vector`]: the same landmarks on
+/// both sides, so that the home vector descends a convex function whose
+/// minimum is the place) or scale space ([`scale_vector`]). Arrival when the verified matches show
 /// no parallax; a view without a shared landmark follows the paper's
 /// empty-projection rule.
 pub(super) struct SharedLandmarkStep<'m> {
@@ -225,27 +224,24 @@ impl StepSource for SharedLandmarkStep<'_> {
     }
 
     fn step(&mut self, input: StepInput<'_>) -> Result<Decision, NavError> {
-        let verified = verify(self.map, input.features, self.to)?;
+        // One matching serves the arrival check and the landmarks.
+        let evidence = self.map.recognizer().against(input.features, self.to)?;
+        let verified = evidence.verified;
         if verified
             .as_ref()
             .is_some_and(|h| at_place(h, self.arrival_parallax))
         {
             return Ok(Decision::Arrived);
         }
-        let pairs = match (self.landmarks, &verified) {
-            // The verification just run gave the inliers.
-            (LandmarkSource::Inliers, Some(h)) => h
-                .landmarks
-                .iter()
-                .filter(|p| in_band(p, self.band))
-                .copied()
-                .collect(),
+        let shared = match (self.landmarks, &verified) {
+            (LandmarkSource::Matches, _) => evidence.landmarks,
+            (LandmarkSource::Inliers, Some(h)) => h.landmarks.clone(),
             (LandmarkSource::Inliers, None) => Vec::new(),
-            (LandmarkSource::Matches, _) => {
-                self.map
-                    .shared_landmarks(input.features, self.to, self.band, self.landmarks)?
-            }
         };
+        let pairs: Vec<LandmarkPair> = shared
+            .into_iter()
+            .filter(|p| in_band(p, self.band))
+            .collect();
         let vector = match self.signal {
             HomingSignal::Scale => scale_vector(&pairs, input.compass),
             _ => matched_vector(&pairs, input.compass, self.home_heading),
