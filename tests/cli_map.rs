@@ -93,7 +93,7 @@ fn export_writes_the_whole_map_in_degrees() {
     assert!(out.stdout.is_empty());
     let v: serde_json::Value = serde_json::from_slice(&std::fs::read(&json).unwrap()).unwrap();
     assert_eq!(v["format"], "cataglyph-map");
-    assert_eq!(v["schema_version"], 1);
+    assert_eq!(v["schema_version"], 2);
     let places = v["places"].as_array().unwrap();
     assert_eq!(places.len(), 3);
     assert_eq!(places[2]["name"], "2_0");

@@ -22,7 +22,7 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 
 use anyhow::{bail, Context, Result};
 use cataglyph_core::dataset::{Dataset, DatasetEntry, DatasetInfo, ENTRIES_FILE, INFO_FILE};
-use cataglyph_core::{Feature, Pose2, Signature};
+use cataglyph_core::{Feature, Pose2, Signature, Strip, StripSpec};
 use cataglyph_features::{load_gray, DetectorKind, Extractor, RegionOrientation, Selection};
 use cataglyph_localize::vocabulary::{VocabularyConfig, FORMAT};
 use cataglyph_localize::{Duplicates, PlaceRecognizer, RecognizerConfig};
@@ -283,6 +283,7 @@ pub fn build_map(
         edges: Some(options.edges.to_string()),
         extractor: Some(serde_json::to_value(extractor).context("the extractor as JSON")?),
         max_features: extractor.selection.max_features,
+        strip: Some(StripSpec::default()),
         vocabulary: Some(VocabularyRecord {
             branching: vocabulary.branching,
             depth: vocabulary.depth,
@@ -322,7 +323,7 @@ fn fill(
     let geometry = &ds.info.geometry;
     let done = AtomicUsize::new(0);
     let total = ds.entries.len();
-    let features: Vec<Vec<Feature>> = with_threads(options.threads, || {
+    let views: Vec<(Vec<Feature>, Strip)> = with_threads(options.threads, || {
         (0..ds.entries.len())
             .into_par_iter()
             .map(|i| {
@@ -331,8 +332,10 @@ fn fill(
                 let features = extractor
                     .features(&img, geometry)
                     .with_context(|| path.display().to_string())?;
+                let strip = Strip::of_image(&img, geometry, StripSpec::default())
+                    .with_context(|| path.display().to_string())?;
                 progress(done.fetch_add(1, Ordering::Relaxed) + 1, total);
-                Ok(features)
+                Ok((features, strip))
             })
             .collect::<Vec<Result<_>>>()
             // The first failure in the data set's order, whichever thread met
@@ -341,11 +344,12 @@ fn fill(
             .collect::<Result<Vec<_>>>()
     })?;
 
-    let mut signatures = Vec::with_capacity(features.len());
+    let mut signatures = Vec::with_capacity(views.len());
     let mut posed = Vec::new();
-    for (entry, features) in ds.entries.iter().zip(features) {
-        let mut place =
-            NewPlace::new(entry.name(), features).with_image(entry.file.display().to_string());
+    for (entry, (features, strip)) in ds.entries.iter().zip(views) {
+        let mut place = NewPlace::new(entry.name(), features)
+            .with_image(entry.file.display().to_string())
+            .with_strip(strip);
         if source.posed {
             place = place.with_pose(entry.pose).with_compass(entry.pose.heading);
         }

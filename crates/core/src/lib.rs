@@ -19,8 +19,10 @@ mod duplicates;
 mod feature;
 pub mod geometry;
 pub mod image;
+pub mod lanes;
 mod pose;
 mod signature;
+pub mod strip;
 
 pub use bearing::Bearing;
 pub use camera::Pinhole;
@@ -29,6 +31,7 @@ pub use feature::{Descriptor, Feature};
 pub use image::Gray;
 pub use pose::Pose2;
 pub use signature::{PlaceId, Signature};
+pub use strip::{Strip, StripSampler, StripSpec};
 
 /// The examples of the crate's README, run as doctests.
 #[cfg(doctest)]

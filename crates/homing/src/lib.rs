@@ -9,6 +9,8 @@
 //!   is home; [`scale_home_vector`], homing in scale space (Churchill and
 //!   Vardy): matched landmarks that grew push away, those that shrank pull,
 //!   in the current view's frame (no compass);
+//! - [`compass`]: the image-difference compass over two panoramas' strips
+//!   ([`strip_rotation`]), for a heading without a magnetic compass;
 //! - [`HomingSignal`]: the names of the homing signals (the ALV, the matched
 //!   ALV, scale space, the essential matrix's direction);
 //! - [`HomingController`]: the paper's rules for when the home vector gives no
@@ -22,6 +24,7 @@
 
 mod alv;
 mod band;
+pub mod compass;
 mod controller;
 pub mod metrics;
 mod scale;
@@ -31,6 +34,7 @@ pub use alv::{
     home_vector, matched_home_vector, AverageLandmarkVector, HomeVector, HomingError, Snapshot,
 };
 pub use band::{ElevationBand, ParseBandError};
+pub use compass::{strip_rotation, CompassError, StripRotation};
 pub use controller::{HomingController, HomingFailure, Step, StepKind};
 pub use scale::{scale_home_vector, ScaledPair};
 pub use signal::HomingSignal;

@@ -97,21 +97,7 @@ impl DescriptorSet {
 /// sum of floats cannot be reordered, so it would stay scalar).
 pub fn squared_distance(a: &[f32], b: &[f32]) -> f32 {
     debug_assert_eq!(a.len(), b.len());
-    let mut lanes = [0.0f32; 8];
-    let (ca, cb) = (a.chunks_exact(8), b.chunks_exact(8));
-    let tail: f32 = ca
-        .remainder()
-        .iter()
-        .zip(cb.remainder())
-        .map(|(x, y)| (x - y) * (x - y))
-        .sum();
-    for (x, y) in ca.zip(cb) {
-        for k in 0..8 {
-            let d = x[k] - y[k];
-            lanes[k] += d * d;
-        }
-    }
-    lanes.iter().sum::<f32>() + tail
+    cataglyph_core::lanes::lane_sum(a, b, |x, y| (x - y) * (x - y))
 }
 
 /// Settings of [`match_descriptors`].

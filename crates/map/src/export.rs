@@ -4,7 +4,7 @@
 
 use std::io::Write;
 
-use cataglyph_core::PlaceId;
+use cataglyph_core::{PlaceId, StripSpec};
 use serde::Serialize;
 
 use crate::schema::SCHEMA_VERSION;
@@ -24,6 +24,8 @@ pub struct MapSummary {
     pub places: usize,
     /// Places with a known pose.
     pub places_with_pose: usize,
+    /// Places with a stored strip (for the image-difference compass).
+    pub places_with_strip: usize,
     /// Number of features over all places.
     pub features: usize,
     /// Features with a descriptor.
@@ -55,10 +57,11 @@ impl MapSummary {
             )
         });
         Self {
-            schema_version: SCHEMA_VERSION,
+            schema_version: map.schema_version(),
             provenance: map.provenance().clone(),
             places: map.places().len(),
             places_with_pose: poses.len(),
+            places_with_strip: map.places().iter().filter(|p| p.strip.is_some()).count(),
             features: features.clone().count(),
             described_features: features.clone().filter(|f| f.descriptor.is_some()).count(),
             descriptor_length: features
@@ -79,7 +82,10 @@ impl MapSummary {
         line("parameters", self.provenance.parameters.to_string());
         line(
             "places",
-            format!("{} ({} with a pose)", self.places, self.places_with_pose),
+            format!(
+                "{} ({} with a pose, {} with a strip)",
+                self.places, self.places_with_pose, self.places_with_strip
+            ),
         );
         line(
             "features",
@@ -135,6 +141,16 @@ struct ExportPlace<'a> {
     compass_deg: Option<f64>,
     image: Option<&'a str>,
     features: Vec<ExportFeature<'a>>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    strip: Option<ExportStrip>,
+}
+
+#[derive(Serialize)]
+struct ExportStrip {
+    #[serde(flatten)]
+    spec: StripSpec,
+    /// Row by row, grey levels, `null` where the panorama has no value.
+    cells: Vec<Option<f32>>,
 }
 
 #[derive(Serialize)]
@@ -156,7 +172,8 @@ struct Export<'a> {
 
 /// Writes the map as JSON: `format`, `schema_version`, `provenance`, `places`
 /// (id, name, pose with `heading_deg`, `compass_deg`, image, features with
-/// `azimuth_deg`, `elevation_deg`, `scale_deg` and the descriptor values),
+/// `azimuth_deg`, `elevation_deg`, `scale_deg` and the descriptor values,
+/// the strip when there is one: its shape and cells, `null` for no value),
 /// `edges` and the vocabulary's format, word count and size in bytes (its
 /// binary content stays in the map).
 pub fn write_json(map: &Map, out: impl Write) -> Result<(), MapError> {
@@ -183,6 +200,14 @@ pub fn write_json(map: &Map, out: impl Write) -> Result<(), MapError> {
                     descriptor: f.descriptor.as_ref().map(|d| d.0.as_slice()),
                 })
                 .collect(),
+            strip: p.strip.as_ref().map(|s| ExportStrip {
+                spec: s.spec(),
+                cells: s
+                    .cells()
+                    .iter()
+                    .map(|&v| (!v.is_nan()).then_some(v))
+                    .collect(),
+            }),
         })
         .collect();
     let export = Export {

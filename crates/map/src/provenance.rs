@@ -2,7 +2,7 @@
 //! records in a map's provenance parameters, written and read as one type.
 
 use cataglyph_core::dataset::DatasetInfo;
-use cataglyph_core::Duplicates;
+use cataglyph_core::{Duplicates, StripSpec};
 use serde::{Deserialize, Serialize};
 
 use crate::Provenance;
@@ -82,6 +82,9 @@ pub struct MapProvenance {
     pub extractor: Option<serde_json::Value>,
     /// At most this many features were kept per place.
     pub max_features: Option<u32>,
+    /// The shape of the places' strips (the image-difference compass); `None`
+    /// in maps made before strips were stored.
+    pub strip: Option<StripSpec>,
     /// How the vocabulary was trained.
     pub vocabulary: Option<VocabularyRecord>,
 }
@@ -143,6 +146,7 @@ mod tests {
             edges: Some("grid".into()),
             extractor: Some(serde_json::json!({"detector": "mser"})),
             max_features: None,
+            strip: Some(cataglyph_core::StripSpec::default()),
             vocabulary: None,
         };
         let record = p.to_record("mser");

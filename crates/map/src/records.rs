@@ -1,7 +1,7 @@
 //! What a map holds, record by record: how it was made, its places (to add,
 //! and as loaded), the edges of the place graph and the stored vocabulary.
 
-use cataglyph_core::{Feature, PlaceId, Pose2, Signature};
+use cataglyph_core::{Feature, PlaceId, Pose2, Signature, Strip};
 use serde::{Deserialize, Serialize};
 
 /// How a map was made: the feature detector and its parameters.
@@ -36,6 +36,8 @@ pub struct NewPlace {
     pub image: Option<String>,
     /// The signature: the panorama's features.
     pub features: Vec<Feature>,
+    /// The panorama's compact appearance, for the image-difference compass.
+    pub strip: Option<Strip>,
 }
 
 impl NewPlace {
@@ -47,6 +49,7 @@ impl NewPlace {
             compass: None,
             image: None,
             features,
+            strip: None,
         }
     }
 
@@ -59,6 +62,12 @@ impl NewPlace {
     /// The same place with a compass heading (radians).
     pub fn with_compass(mut self, compass: f64) -> Self {
         self.compass = Some(compass);
+        self
+    }
+
+    /// The same place with its panorama's strip.
+    pub fn with_strip(mut self, strip: Strip) -> Self {
+        self.strip = Some(strip);
         self
     }
 
@@ -84,6 +93,9 @@ pub struct Place {
     pub image: Option<String>,
     /// Its signature's features.
     pub features: Vec<Feature>,
+    /// Its panorama's compact appearance; `None` in maps made before strips
+    /// were stored (schema version 1) and for places built without one.
+    pub strip: Option<Strip>,
 }
 
 impl Place {

@@ -13,7 +13,11 @@ use rusqlite::{Connection, OptionalExtension};
 use crate::MapError;
 
 /// The schema version this build writes and the newest it reads.
-pub const SCHEMA_VERSION: u32 = 1;
+pub const SCHEMA_VERSION: u32 = 2;
+
+/// The first schema version with the `strips` table: maps of version 1 load
+/// without strips.
+pub(crate) const STRIPS_SINCE: u32 = 2;
 
 /// SQLite `application_id` of a Cataglyph map: the bytes "CGLY".
 pub const APPLICATION_ID: i32 = i32::from_be_bytes(*b"CGLY");
@@ -21,7 +25,7 @@ pub const APPLICATION_ID: i32 = i32::from_be_bytes(*b"CGLY");
 /// The first bytes of every SQLite 3 file.
 const SQLITE_HEADER: &[u8; 16] = b"SQLite format 3\0";
 
-/// The tables of schema version 1.
+/// The tables of schema version 2 (version 1 had all but `strips`).
 pub(crate) const CREATE_TABLES: &str = "
 CREATE TABLE meta (
     key TEXT PRIMARY KEY,
@@ -53,6 +57,14 @@ CREATE TABLE edges (
     PRIMARY KEY (a, b),
     CHECK (a < b)
 ) WITHOUT ROWID;
+CREATE TABLE strips (
+    place INTEGER PRIMARY KEY REFERENCES places(id),
+    columns INTEGER NOT NULL,
+    rows INTEGER NOT NULL,
+    top_deg REAL NOT NULL,
+    bottom_deg REAL NOT NULL,
+    cells BLOB NOT NULL
+);
 CREATE TABLE vocabulary (
     id INTEGER PRIMARY KEY CHECK (id = 1),
     format TEXT NOT NULL,
@@ -118,8 +130,8 @@ pub(crate) fn check_header(path: &Path) -> Result<(), MapError> {
 }
 
 /// The checks after SQLite opened the file: integrity, the schema version and
-/// whether the build finished.
-pub(crate) fn check_open(conn: &Connection, path: &Path) -> Result<(), MapError> {
+/// whether the build finished; the file's schema version.
+pub(crate) fn check_open(conn: &Connection, path: &Path) -> Result<u32, MapError> {
     let corrupt = |detail: String| MapError::Corrupt {
         path: path.to_path_buf(),
         detail,
@@ -152,7 +164,7 @@ pub(crate) fn check_open(conn: &Connection, path: &Path) -> Result<(), MapError>
         .map_err(|e| sqlite_error(e, path))?
         .as_deref()
     {
-        Some(COMPLETE) => Ok(()),
+        Some(COMPLETE) => Ok(version),
         Some(BUILDING) => Err(MapError::Incomplete(path.to_path_buf())),
         other => Err(corrupt(format!("unknown state {other:?}"))),
     }

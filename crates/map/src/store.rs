@@ -9,7 +9,7 @@
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 
-use cataglyph_core::{Bearing, Feature, PlaceId, Pose2, Signature};
+use cataglyph_core::{Bearing, Feature, PlaceId, Pose2, Signature, Strip, StripSpec};
 use cataglyph_planner::{PlanError, Planner};
 use rusqlite::{params, Connection, OpenFlags};
 
@@ -192,6 +192,13 @@ impl MapWriter {
                 d
             ])?;
         }
+        if let Some(strip) = &place.strip {
+            let spec = strip.spec();
+            self.conn.execute(
+                "INSERT INTO strips (place, columns, rows, top_deg, bottom_deg, cells) VALUES (?1, ?2, ?3, ?4, ?5, ?6)",
+                params![id.0, spec.columns, spec.rows, spec.top_deg, spec.bottom_deg, strip.to_bytes()],
+            )?;
+        }
         Ok(())
     }
 
@@ -270,6 +277,7 @@ impl MapWriter {
 #[derive(Debug, Clone, PartialEq)]
 pub struct Map {
     path: PathBuf,
+    schema_version: u32,
     provenance: Provenance,
     places: Vec<Place>,
     edges: Vec<Edge>,
@@ -290,8 +298,8 @@ impl Map {
         // killed build left; it falls back to read-only on a protected file.
         let flags = OpenFlags::SQLITE_OPEN_READ_WRITE | OpenFlags::SQLITE_OPEN_NO_MUTEX;
         let conn = Connection::open_with_flags(&path, flags).map_err(|e| sqlite_error(e, &path))?;
-        schema::check_open(&conn, &path)?;
-        load(&conn, &path).map_err(|e| match e {
+        let version = schema::check_open(&conn, &path)?;
+        load(&conn, &path, version).map_err(|e| match e {
             MapError::Sqlite(e) => sqlite_error(e, &path),
             other => other,
         })
@@ -300,6 +308,12 @@ impl Map {
     /// The file the map was read from.
     pub fn path(&self) -> &Path {
         &self.path
+    }
+
+    /// The schema version of the file (older files load: see
+    /// [`crate::schema::SCHEMA_VERSION`]).
+    pub fn schema_version(&self) -> u32 {
+        self.schema_version
     }
 
     /// How the map was made.
@@ -348,7 +362,7 @@ impl Map {
     }
 }
 
-fn load(conn: &Connection, path: &Path) -> Result<Map, MapError> {
+fn load(conn: &Connection, path: &Path, version: u32) -> Result<Map, MapError> {
     let corrupt = |detail: String| MapError::Corrupt {
         path: path.to_path_buf(),
         detail,
@@ -397,6 +411,7 @@ fn load(conn: &Connection, path: &Path) -> Result<Map, MapError> {
             compass,
             image: r.get(6)?,
             features: Vec::new(),
+            strip: None,
         });
     }
     drop(rows);
@@ -457,6 +472,10 @@ fn load(conn: &Connection, path: &Path) -> Result<Map, MapError> {
         )));
     }
 
+    if version >= schema::STRIPS_SINCE {
+        load_strips(conn, &index, &mut places, &corrupt)?;
+    }
+
     let mut stmt = conn.prepare("SELECT a, b, weight FROM edges ORDER BY a, b")?;
     let mut rows = stmt.query([])?;
     let mut edges = Vec::new();
@@ -507,6 +526,7 @@ fn load(conn: &Connection, path: &Path) -> Result<Map, MapError> {
 
     Ok(Map {
         path: path.to_path_buf(),
+        schema_version: version,
         provenance: Provenance {
             detector,
             parameters,
@@ -515,4 +535,42 @@ fn load(conn: &Connection, path: &Path) -> Result<Map, MapError> {
         edges,
         vocabulary,
     })
+}
+
+/// The strips of a map of schema version 2 or later into its places.
+fn load_strips(
+    conn: &Connection,
+    index: &HashMap<PlaceId, usize>,
+    places: &mut [Place],
+    corrupt: &dyn Fn(String) -> MapError,
+) -> Result<(), MapError> {
+    let mut stmt = conn.prepare(
+        "SELECT place, columns, rows, top_deg, bottom_deg, cells FROM strips ORDER BY place",
+    )?;
+    let mut rows = stmt.query([])?;
+    while let Some(r) = rows.next()? {
+        let place: i64 = r.get(0)?;
+        let owner = u32::try_from(place)
+            .ok()
+            .and_then(|p| index.get(&PlaceId(p)))
+            .ok_or_else(|| corrupt(format!("a strip of place {place}, which does not exist")))?;
+        let (columns, rows_): (i64, i64) = (r.get(1)?, r.get(2)?);
+        let dims = u32::try_from(columns).ok().zip(u32::try_from(rows_).ok());
+        let (columns, rows_) = dims
+            .ok_or_else(|| corrupt(format!("the strip of place {place} is {columns} x {rows_}")))?;
+        let spec = StripSpec {
+            columns,
+            rows: rows_,
+            top_deg: r.get(3)?,
+            bottom_deg: r.get(4)?,
+        };
+        let cells = r
+            .get_ref(5)?
+            .as_blob()
+            .map_err(|_| corrupt(format!("the strip of place {place} is not a blob")))?;
+        let strip = Strip::from_bytes(spec, cells)
+            .map_err(|e| corrupt(format!("the strip of place {place}: {e}")))?;
+        places[*owner].strip = Some(strip);
+    }
+    Ok(())
 }

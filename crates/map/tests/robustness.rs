@@ -5,7 +5,7 @@ use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::time::{Duration, Instant};
 
-use cataglyph_core::{Bearing, Descriptor, Feature, PlaceId, Pose2};
+use cataglyph_core::{Bearing, Descriptor, Feature, PlaceId, Pose2, Strip, StripSpec};
 use cataglyph_map::{Map, MapError, MapWriter, NewPlace, Provenance, StoredVocabulary};
 use proptest::prelude::*;
 use rand::{Rng, SeedableRng};
@@ -34,15 +34,36 @@ fn features(rng: &mut ChaCha8Rng, n: usize) -> Vec<Feature> {
         .collect()
 }
 
+/// A strip of random grey levels with a few cells without value.
+fn strip(rng: &mut ChaCha8Rng) -> Strip {
+    let spec = StripSpec::default();
+    let cells = (0..spec.columns * spec.rows)
+        .map(|i| {
+            if i % 97 == 0 {
+                f32::NAN
+            } else {
+                f32::from(rng.gen_range(1u8..=255))
+            }
+        })
+        .collect();
+    Strip::from_cells(spec, cells).unwrap()
+}
+
 fn place(rng: &mut ChaCha8Rng, i: u32) -> NewPlace {
-    NewPlace::new(format!("{}_{}", i % 5, i / 5), features(rng, 40))
-        .with_pose(Pose2::new(
-            f64::from(i % 5) * 0.5,
-            f64::from(i / 5) * 0.5,
-            0.1,
-        ))
-        .with_compass(0.25)
-        .with_image(format!("{}_{}.png", i % 5, i / 5))
+    let p = NewPlace::new(format!("{}_{}", i % 5, i / 5), features(rng, 40));
+    // Every place but the third has a strip.
+    let p = if i % 3 == 2 {
+        p
+    } else {
+        p.with_strip(strip(rng))
+    };
+    p.with_pose(Pose2::new(
+        f64::from(i % 5) * 0.5,
+        f64::from(i / 5) * 0.5,
+        0.1,
+    ))
+    .with_compass(0.25)
+    .with_image(format!("{}_{}.png", i % 5, i / 5))
 }
 
 /// A complete map of `n` places on a 5-wide grid with its edges and a vocabulary.
@@ -91,7 +112,14 @@ fn a_map_reads_back_as_written() {
         assert_eq!(got.compass, want.compass);
         assert_eq!(got.image, want.image);
         assert_eq!(got.features, want.features);
+        // NaN is no value on both sides: compare the stored bytes.
+        assert_eq!(
+            got.strip.as_ref().map(Strip::to_bytes),
+            want.strip.as_ref().map(Strip::to_bytes)
+        );
+        assert_eq!(got.strip.is_some(), i % 3 != 2);
     }
+    assert_eq!(map.schema_version(), 2);
     assert_eq!(map.place(PlaceId(7)).unwrap().name, "2_1");
     assert_eq!(map.signatures()[3].features.len(), 40);
     // 4 rows of 4 horizontal edges, 5 columns of 3 vertical ones.
@@ -262,13 +290,61 @@ fn a_newer_schema_is_refused_with_the_versions() {
             e,
             MapError::NewerSchema {
                 found: 7,
-                supported: 1,
+                supported: 2,
                 ..
             }
         ),
         "{e}"
     );
     assert!(message(&e).contains("newer"));
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn a_map_of_schema_version_1_loads_without_strips() {
+    let dir = scratch("version-1");
+    let path = dir.join("old.sqlite");
+    let written = write_map(&path, 6);
+    // What version 1 wrote: no strips table.
+    let conn = rusqlite::Connection::open(&path).unwrap();
+    conn.execute_batch(
+        "DROP TABLE strips; UPDATE meta SET value = '1' WHERE key = 'schema_version'",
+    )
+    .unwrap();
+    drop(conn);
+    let map = Map::open(&path).unwrap();
+    assert_eq!(map.schema_version(), 1);
+    assert!(map.places().iter().all(|p| p.strip.is_none()));
+    for (got, want) in map.places().iter().zip(&written) {
+        assert_eq!(got.features, want.features);
+    }
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn a_damaged_strip_is_corrupt() {
+    let dir = scratch("bad-strip");
+    for (i, damage) in [
+        "UPDATE strips SET cells = x'0102' WHERE place = 1",
+        "UPDATE strips SET columns = -4 WHERE place = 1",
+        "UPDATE strips SET top_deg = -40 WHERE place = 1",
+        "UPDATE strips SET cells = 'text' WHERE place = 1",
+        "PRAGMA foreign_keys = OFF; INSERT INTO strips VALUES (99, 360, 12, 15, -15, x'00')",
+    ]
+    .iter()
+    .enumerate()
+    {
+        let path = dir.join(format!("m{i}.sqlite"));
+        write_map(&path, 3);
+        let conn = rusqlite::Connection::open(&path).unwrap();
+        conn.execute_batch(damage).unwrap();
+        drop(conn);
+        let e = Map::open(&path).unwrap_err();
+        assert!(
+            matches!(e, MapError::Corrupt { .. }) && message(&e).contains("strip"),
+            "{damage}: {e}"
+        );
+    }
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
@@ -411,8 +487,12 @@ fn a_damaged_schema_is_reported_on_one_line() {
     let path = dir.join("m.sqlite");
     write_map(&path, 4);
     let mut bytes = std::fs::read(&path).unwrap();
-    let len = bytes.len();
-    bytes[8_468_680_360_216_497_235_usize % len] = 96;
+    // A backtick inside the edges table's statement in the schema.
+    let at = bytes
+        .windows(18)
+        .position(|w| w == b"CREATE TABLE edges")
+        .unwrap();
+    bytes[at + 21] = 96;
     std::fs::write(&path, &bytes).unwrap();
     let e = Map::open(&path).unwrap_err();
     assert_eq!(e.to_string().lines().count(), 1, "{e}");
