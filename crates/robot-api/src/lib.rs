@@ -3,7 +3,8 @@
 //! ([`PanTilt`]) and a camera ([`Camera`]), the state a base reports
 //! ([`BaseState`]), the one error every device call returns
 //! ([`DeviceError`]), and the panorama sweep that pans, turns and captures
-//! through them ([`acquisition`]).
+//! through them ([`acquisition`]), and the seeded compass faults the
+//! simulators put on a compass ([`compass`]).
 //!
 //! The P2OS and PTU-46 drivers of `cataglyph-robot` and the simulated robot of
 //! `cataglyph-sim` implement the traits; the navigation loop depends on this
@@ -13,9 +14,11 @@
 #![deny(missing_docs)]
 
 pub mod acquisition;
+pub mod compass;
 pub mod error;
 pub mod traits;
 
+pub use compass::{CompassFault, CompassFaultState, CompassFaults};
 pub use error::{DeviceError, DeviceResult};
 pub use traits::{
     BaseState, BoxFuture, Camera, Compass, Frame, LinkState, MobileBase, PanTilt, PanTiltLimits,

@@ -1,6 +1,7 @@
 //! A simulated Pioneer 2AT that speaks P2OS: connection state, the handshake,
-//! SIPs, unicycle motion with acceleration limits, a compass, the watchdog,
-//! ENABLE/STOP/ESTOP and the simulator-only commands.
+//! SIPs, unicycle motion with acceleration limits, a compass (with the seeded
+//! faults of [`CompassFaults`]), the watchdog, ENABLE/STOP/ESTOP and the
+//! simulator-only commands.
 //!
 //! Pure: time is a `Duration` since the simulation started, given by the caller,
 //! so tests step it; [`crate::sim_link`] runs it on a pseudo-terminal or TCP.
@@ -10,6 +11,7 @@ use std::time::Duration;
 
 use cataglyph_core::angle::{wrap_pi, wrap_two_pi};
 use cataglyph_core::Pose2;
+use cataglyph_robot_api::compass::{CompassFaultState, CompassFaults};
 
 use crate::codec::{Packet, StreamDecoder};
 use crate::commands::{Command, SYNC0, SYNC1, SYNC2};
@@ -30,6 +32,10 @@ const STEP: Duration = Duration::from_millis(10);
 const FREE_RANGE_MM: f64 = 5000.0;
 /// Sonar readings per SIP, cycling through the 16 sonars.
 const SONAR_PER_SIP: u8 = 4;
+/// The SIP's compass byte when there is no reading: a compass gives 0 to 179
+/// (units of 2 degrees), and [`Sip::compass_deg`] takes anything from 180 as
+/// none; 255 is the byte of a robot without a compass.
+pub const NO_COMPASS: u8 = 255;
 
 /// How the simulated robot is set up.
 #[derive(Debug, Clone)]
@@ -48,6 +54,9 @@ pub struct PioneerSimConfig {
     pub battery_volts: f64,
     /// Where the robot starts in the world.
     pub start: Pose2,
+    /// The compass's faults (none: it reads the true heading, to its 2 degree
+    /// steps); an absent or dropped reading sends [`NO_COMPASS`].
+    pub compass: CompassFaults,
 }
 
 impl Default for PioneerSimConfig {
@@ -60,6 +69,7 @@ impl Default for PioneerSimConfig {
             sip_period: Duration::from_millis(100),
             battery_volts: 13.0,
             start: Pose2::new(0.0, 0.0, 0.0),
+            compass: CompassFaults::none(),
         }
     }
 }
@@ -118,6 +128,14 @@ pub struct PioneerSim {
     refused: u64,
     decoder: StreamDecoder,
     exit: bool,
+    /// Where the compass faults' dropout streams stand.
+    compass_faults: CompassFaultState,
+}
+
+/// The SIP's compass byte of a heading (radians counter-clockwise from the
+/// world's x axis): clockwise, in units of 2 degrees, 0 to 179.
+fn compass_units(heading: f64) -> u8 {
+    ((wrap_two_pi(-heading) / TAU * 180.0).round() as u16 % 180) as u8
 }
 
 /// Moves `x` towards `target` by at most `step`.
@@ -130,9 +148,12 @@ fn approach(x: f64, target: f64, step: f64) -> f64 {
 }
 
 impl PioneerSim {
-    /// A robot at its start pose, idle; `None` for a subclass without known factors.
+    /// A robot at its start pose, idle; `None` for a subclass without known
+    /// factors or compass faults that do not validate
+    /// ([`CompassFaults::validate`]).
     pub fn new(cfg: PioneerSimConfig) -> Option<PioneerSim> {
         let params = RobotParams::for_subclass(&cfg.subclass)?;
+        cfg.compass.validate().ok()?;
         Some(PioneerSim {
             params,
             conn: Connection::Idle,
@@ -162,6 +183,7 @@ impl PioneerSim {
             refused: 0,
             decoder: StreamDecoder::new(),
             exit: false,
+            compass_faults: CompassFaultState::new(),
             cfg,
         })
     }
@@ -477,8 +499,14 @@ impl PioneerSim {
         if self.estop {
             flags |= FLAG_ESTOP;
         }
-        // A compass reads clockwise from north (the world's x axis here).
-        let compass = (wrap_two_pi(-self.truth.heading) / TAU * 180.0).round() as u16 % 180;
+        // A compass reads clockwise from north (the world's x axis here), at
+        // the true pose, through its faults.
+        let t = self.truth;
+        let compass = self
+            .cfg
+            .compass
+            .read(t.heading, t.x, t.y, 0.0, &mut self.compass_faults)
+            .map_or(NO_COMPASS, compass_units);
         let sonar = if self.sonar {
             (0..SONAR_PER_SIP)
                 .map(|k| {
@@ -501,7 +529,7 @@ impl PioneerSim {
             stall_bumpers: [0, 0],
             control,
             flags,
-            compass: compass as u8,
+            compass,
             sonar,
             tail: Vec::new(),
         }
@@ -542,5 +570,134 @@ impl Device for PioneerSim {
 
     fn take_exit(&mut self) -> bool {
         std::mem::take(&mut self.exit)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use std::time::Duration;
+
+    use cataglyph_robot_api::compass::CompassFault;
+    use cataglyph_robot_api::MobileBase;
+
+    use super::*;
+    use crate::sim_link::spawn_pty;
+    use crate::{P2osConfig, P2osRobot};
+
+    fn robot(compass: CompassFaults, heading: f64) -> PioneerSim {
+        PioneerSim::new(PioneerSimConfig {
+            start: Pose2::new(1.0, 2.0, heading),
+            compass,
+            ..PioneerSimConfig::default()
+        })
+        .unwrap()
+    }
+
+    /// The compass as the driver decodes it from the SIP's bytes: radians
+    /// counter-clockwise, or `None`.
+    fn decoded(sim: &mut PioneerSim) -> Option<f64> {
+        let sip = Sip::parse(&sim.sip().to_packet()).unwrap();
+        sip.compass_deg().map(|d| wrap_pi(-d.to_radians()))
+    }
+
+    #[test]
+    fn a_bias_moves_the_sip_compass() {
+        let bias = CompassFaults::from(CompassFault::Bias(20f64.to_radians()));
+        for deg in [0.0f64, 37.0, 90.0, 179.0, -45.0, -170.0] {
+            let heading = deg.to_radians();
+            let clean = decoded(&mut robot(CompassFaults::none(), heading)).unwrap();
+            assert!(wrap_pi(clean - heading).abs() <= 1.01f64.to_radians());
+            let biased = decoded(&mut robot(bias.clone(), heading)).unwrap();
+            let off = wrap_pi(biased - heading).to_degrees();
+            assert!((off - 20.0).abs() <= 1.01, "heading {deg}: {off} off");
+        }
+        // heading 0 plus 20 degrees counter-clockwise is 340 clockwise: 170 units
+        assert_eq!(robot(bias, 0.0).sip().compass, 170);
+    }
+
+    #[test]
+    fn an_absent_or_dropped_compass_sends_no_reading() {
+        let mut sim = robot(CompassFault::Absent.into(), 0.3);
+        for _ in 0..20 {
+            assert_eq!(sim.sip().compass, NO_COMPASS);
+            assert_eq!(decoded(&mut sim), None);
+        }
+        let mut sim = robot(
+            CompassFault::Dropout {
+                probability: 0.5,
+                seed: 3,
+            }
+            .into(),
+            0.3,
+        );
+        let readings: Vec<Option<f64>> = (0..400).map(|_| decoded(&mut sim)).collect();
+        let missing = readings.iter().filter(|r| r.is_none()).count();
+        assert!((150..250).contains(&missing), "{missing} of 400 missing");
+        for r in readings.into_iter().flatten() {
+            assert!(wrap_pi(r - 0.3).abs() <= 1.01f64.to_radians());
+        }
+    }
+
+    #[test]
+    fn a_field_is_read_at_the_true_pose() {
+        let field: CompassFaults = "field:40:2".parse().unwrap();
+        for (x, y) in [(0.0, 0.0), (1.5, -2.0), (4.0, 3.0)] {
+            let mut sim = PioneerSim::new(PioneerSimConfig {
+                start: Pose2::new(x, y, 1.0),
+                compass: field.clone(),
+                ..PioneerSimConfig::default()
+            })
+            .unwrap();
+            let expected = wrap_pi(1.0 + field.bias_at(x, y));
+            let got = decoded(&mut sim).unwrap();
+            assert!(wrap_pi(got - expected).abs() <= 1.01f64.to_radians());
+        }
+    }
+
+    #[test]
+    fn bad_compass_faults_are_refused() {
+        assert!(PioneerSim::new(PioneerSimConfig {
+            compass: CompassFault::Dropout {
+                probability: 2.0,
+                seed: 1
+            }
+            .into(),
+            ..PioneerSimConfig::default()
+        })
+        .is_none());
+    }
+
+    /// The driver over a pseudo-terminal: the state's compass once the SIPs
+    /// come in.
+    fn driver_compass(compass: CompassFaults, heading: f64) -> Option<f64> {
+        let rt = tokio::runtime::Builder::new_current_thread()
+            .enable_all()
+            .build()
+            .unwrap();
+        rt.block_on(async {
+            let sim = spawn_pty(robot(compass, heading), 4).unwrap();
+            let driver = P2osRobot::connect(sim.address(), P2osConfig::default())
+                .await
+                .unwrap();
+            // a few SIPs, so that the state is the simulator's
+            let mut state = driver.next_state().await.unwrap();
+            for _ in 0..3 {
+                state = tokio::time::timeout(Duration::from_secs(3), driver.next_state())
+                    .await
+                    .expect("a SIP")
+                    .unwrap();
+            }
+            driver.shutdown().await.unwrap();
+            state.compass
+        })
+    }
+
+    #[test]
+    fn the_driver_reads_the_faults() {
+        let biased = driver_compass(CompassFault::Bias(20f64.to_radians()).into(), 0.5)
+            .expect("a biased compass reads");
+        let off = wrap_pi(biased - 0.5).to_degrees();
+        assert!((off - 20.0).abs() <= 1.01, "{off} off");
+        assert_eq!(driver_compass(CompassFault::Absent.into(), 0.5), None);
     }
 }

@@ -1,13 +1,13 @@
 //! The simulated mobile base: unicycle kinematics on a simulated clock, the
-//! true pose beside a seeded odometry, a noisy compass, collisions with the
-//! world, and the faults the navigation must survive.
+//! true pose beside a seeded odometry, a noisy compass with its faults,
+//! collisions with the world, and the faults the navigation must survive.
 
 use std::f64::consts::PI;
 use std::sync::{Arc, Mutex, MutexGuard};
 use std::time::Duration;
 
-use cataglyph_core::angle::wrap_pi;
 use cataglyph_core::Pose2;
+use cataglyph_robot_api::compass::CompassFaultState;
 use cataglyph_robot_api::{BaseState, BoxFuture, Compass, DeviceError, LinkState, MobileBase};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -49,6 +49,8 @@ struct Sim {
     cfg: SimRobotConfig,
     floor: Floorplan,
     rng: ChaCha8Rng,
+    /// Where the compass faults' dropout streams stand.
+    compass_faults: CompassFaultState,
     ticks: u64,
     truth: Pose2,
     odometry: Pose2,
@@ -114,6 +116,7 @@ impl Sim {
         state.motors_enabled = true;
         let mut sim = Sim {
             rng: ChaCha8Rng::seed_from_u64(cfg.seed),
+            compass_faults: CompassFaultState::new(),
             cfg,
             floor,
             ticks: 0,
@@ -338,11 +341,22 @@ impl Sim {
 
     /// The state after a tick: odometry, speeds, stall, a fresh compass reading.
     fn refresh_state(&mut self, blocked: bool) {
-        let compass = self
-            .cfg
-            .compass
-            .map(|c| (c.bias, c.sigma))
-            .map(|(bias, sigma)| wrap_pi(self.truth.heading + bias + sigma * self.normal()));
+        // The noise comes from the odometry's stream, drawn whether or not
+        // the faults drop the reading, so that faults never change the
+        // odometry; the dropouts have their own seeded streams.
+        let compass = match &self.cfg.compass {
+            None => None,
+            Some(c) => {
+                let noise = c.sigma * self.rng.sample::<f64, _>(StandardNormal);
+                c.faults.read(
+                    self.truth.heading + c.bias,
+                    self.truth.x,
+                    self.truth.y,
+                    noise,
+                    &mut self.compass_faults,
+                )
+            }
+        };
         let half = self.cfg.track_width / 2.0;
         let s = &mut self.state;
         s.pose = self.odometry;

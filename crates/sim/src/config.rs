@@ -2,6 +2,7 @@
 
 use std::f64::consts::PI;
 
+use cataglyph_robot_api::compass::CompassFaults;
 use serde::{Deserialize, Serialize};
 
 use super::SimRobotError;
@@ -46,15 +47,19 @@ impl Default for OdometryNoise {
     }
 }
 
-/// The compass: true heading plus a fixed bias plus Gaussian noise, drawn anew
-/// at every tick. North is the world's +x axis.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+/// The compass: true heading plus a fixed bias plus the bias of its faults at
+/// the true position plus Gaussian noise, drawn anew at every tick; no reading
+/// when the faults say it is absent or dropped. North is the world's +x axis.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct CompassNoise {
     /// Bias, radians counter-clockwise (0).
     pub bias: f64,
     /// Standard deviation of the noise, radians (3 degrees).
     pub sigma: f64,
+    /// Faults on top (none): a disturbance field, dropouts, no compass at all.
+    #[serde(skip_serializing_if = "CompassFaults::is_empty")]
+    pub faults: CompassFaults,
 }
 
 impl Default for CompassNoise {
@@ -62,6 +67,7 @@ impl Default for CompassNoise {
         Self {
             bias: 0.0,
             sigma: 3f64.to_radians(),
+            faults: CompassFaults::none(),
         }
     }
 }
@@ -158,6 +164,7 @@ impl SimRobotConfig {
             if !c.bias.is_finite() {
                 return Err(SimRobotError::Config("compass bias is not a number".into()));
             }
+            c.faults.validate().map_err(SimRobotError::Config)?;
         }
         for (name, v, max) in sigmas {
             if !(v.is_finite() && (0.0..=max).contains(&v)) {
@@ -188,11 +195,12 @@ pub struct SimFaults {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use cataglyph_robot_api::compass::CompassFault;
 
     #[test]
     fn bad_settings_name_themselves() {
         type Change = fn(&mut SimRobotConfig);
-        let cases: [(Change, &str); 5] = [
+        let cases: [(Change, &str); 7] = [
             (|c| c.tick = 0.0, "tick"),
             (|c| c.tick = 60.0, "tick"),
             (|c| c.accel = f64::NAN, "acceleration"),
@@ -202,9 +210,37 @@ mod tests {
                     c.compass = Some(CompassNoise {
                         bias: 0.0,
                         sigma: -1.0,
+                        ..CompassNoise::default()
                     })
                 },
                 "compass sigma",
+            ),
+            (
+                |c| {
+                    c.compass = Some(CompassNoise {
+                        faults: CompassFault::Field {
+                            amplitude: 4.0,
+                            scale: 3.0,
+                            seed: 1,
+                        }
+                        .into(),
+                        ..CompassNoise::default()
+                    })
+                },
+                "compass field amplitude",
+            ),
+            (
+                |c| {
+                    c.compass = Some(CompassNoise {
+                        faults: CompassFault::Dropout {
+                            probability: -0.5,
+                            seed: 1,
+                        }
+                        .into(),
+                        ..CompassNoise::default()
+                    })
+                },
+                "compass dropout probability",
             ),
         ];
         for (change, word) in cases {

@@ -7,8 +7,9 @@
 //! - [`SimRobot`]: unicycle kinematics with acceleration limits on a simulated
 //!   clock (every [`next_state`](cataglyph_robot_api::MobileBase::next_state) is one
 //!   tick, nothing sleeps), odometry with seeded errors beside the true pose,
-//!   a noisy compass, collisions with the world's walls and boxes, and faults
-//!   (a stuck base, a lost link).
+//!   a noisy compass with seeded faults ([`CompassFaults`]: a disturbance
+//!   field, dropouts, no compass at all), collisions with the world's walls
+//!   and boxes, and faults (a stuck base, a lost link).
 //! - [`SimPanoramaCamera`]: the cylindrical panorama at the robot's true pose,
 //!   as `cataglyph render grid` makes them.
 //! - [`SimPanTilt`] and [`SimPinholeCamera`]: a PTU-46 carrying a pinhole
@@ -48,6 +49,8 @@ pub use camera::{
     BlackFrames, PanTiltCameraConfig, PanoramaCameraConfig, SimPanTilt, SimPanoramaCamera,
     SimPinholeCamera, PTU46_LIMITS,
 };
+/// The compass faults of [`CompassNoise::faults`], from `cataglyph-robot-api`.
+pub use cataglyph_robot_api::compass::{CompassFault, CompassFaults};
 pub use config::{
     CompassNoise, OdometryNoise, SimFaults, SimRobotConfig, PIONEER_MAX_SPEED,
     PIONEER_MAX_TURN_RATE,

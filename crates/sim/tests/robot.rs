@@ -2,7 +2,6 @@
 //! kinematics, odometry and compass statistics, collisions, faults, and the
 //! cameras it carries.
 use std::f64::consts::{FRAC_PI_2, PI};
-use std::future::Future;
 use std::sync::Arc;
 use std::time::Duration;
 
@@ -19,13 +18,8 @@ use cataglyph_sim::{
     SimPanTilt, SimPanoramaCamera, SimRobot, SimRobotConfig, PTU46_LIMITS,
 };
 
-fn block_on<F: Future>(f: F) -> F::Output {
-    tokio::runtime::Builder::new_current_thread()
-        .enable_all()
-        .build()
-        .unwrap()
-        .block_on(f)
-}
+mod common;
+use common::block_on;
 
 fn lab_world() -> World {
     presets::load("robot-lab").unwrap()
@@ -42,6 +36,7 @@ fn exact() -> SimRobotConfig {
         compass: Some(CompassNoise {
             bias: 0.0,
             sigma: 0.0,
+            ..CompassNoise::default()
         }),
         ..SimRobotConfig::default()
     }
@@ -207,6 +202,7 @@ fn compass_has_the_configured_bias_and_noise() {
         compass: Some(CompassNoise {
             bias: 5f64.to_radians(),
             sigma: 3f64.to_radians(),
+            ..CompassNoise::default()
         }),
         seed: 7,
         ..SimRobotConfig::default()
