@@ -12,7 +12,7 @@ SUDO := $(shell [ "$$(id -u)" -eq 0 ] || echo sudo)
 CARGO ?= cargo
 JOBS ?= 2
 
-.PHONY: run test deps test-deps build bench fmt clippy check-maps eval-navigation eval-catchment
+.PHONY: run test deps test-deps build bench fmt clippy check-maps eval-navigation eval-catchment eval-compass
 
 # $(call apt-install,PACKAGES,EXTRA_FLAGS): installs those not installed yet.
 define apt-install
@@ -60,6 +60,10 @@ check-maps: build
 # maps (hours). Each test asserts the issue's targets.
 eval-navigation: test-deps
 	$(CARGO) test -j$(JOBS) --release --test navigation -- --ignored --nocapture --test-threads 1
+
+# Every heading source against the truth on 200 rendered queries (issue 15).
+eval-compass: test-deps
+	$(CARGO) test -j$(JOBS) --release --test cli_compass -- --ignored --nocapture --test-threads 1
 
 eval-catchment: test-deps
 	$(CARGO) test -j$(JOBS) --release --test cli_catchment -- --ignored --nocapture --test-threads 1

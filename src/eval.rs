@@ -27,6 +27,10 @@ pub enum EvalCommand {
     /// Example: cataglyph eval catchment --map maps/square-room.sqlite --signal alv-matched,alv --plot catchment.svg
     #[command(allow_negative_numbers = true)]
     Catchment(crate::catchment::CatchmentArgs),
+    /// Each heading source (magnetic compass, visual fixes, fused) against the truth on rendered queries.
+    ///
+    /// Example: cataglyph eval compass --map maps/robot-lab.sqlite --queries 200 --json
+    Compass(crate::compass::CompassArgs),
 }
 
 #[derive(Args)]
@@ -72,6 +76,7 @@ pub fn run(cmd: EvalCommand) -> Result<()> {
     match cmd {
         EvalCommand::Homing(args) => homing(args),
         EvalCommand::Catchment(args) => crate::catchment::run(args),
+        EvalCommand::Compass(args) => crate::compass::run(args),
     }
 }
 

@@ -1,6 +1,7 @@
 //! `cataglyph`: the command line of the Cataglyph navigation stack.
 
 mod catchment;
+mod compass;
 mod eval;
 mod features;
 mod localize;

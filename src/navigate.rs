@@ -12,7 +12,8 @@ use cataglyph_core::Pose2;
 use cataglyph_homing::ElevationBand;
 use cataglyph_localize::LandmarkSource;
 use cataglyph_nav::navigator::Observer;
-use cataglyph_nav::{HomingSignal, NavConfig};
+use cataglyph_nav::{HeadingMode, HomingSignal, NavConfig};
+use cataglyph_robot_api::CompassFaults;
 use clap::Args;
 
 /// `cataglyph navigate`.
@@ -63,9 +64,24 @@ pub struct NavigateArgs {
     /// Which features home with the ALV: all, upper, lower, deg:N.
     #[arg(long, default_value = "deg:10")]
     band: ElevationBand,
+    /// Where the heading comes from: `robot` (the magnetic compass),
+    /// `visual` (fixes from the images against the map: the verified
+    /// geometry, else the image-difference compass; odometry between),
+    /// `fused` (the compass corrected by the visual fixes) or `none` (no
+    /// compass: visual). Default: fused when the robot's compass reads,
+    /// visual when it does not.
+    #[arg(long)]
+    compass: Option<HeadingMode>,
     /// Standard deviation of the simulated compass, degrees.
     #[arg(long, default_value_t = 3.0)]
     compass_noise: f64,
+    /// What is wrong with the simulated compass (both simulators): `none`,
+    /// or a comma-separated list of `absent` (no compass), `bias:DEG`,
+    /// `field:DEG[:SEED[:SCALE_M]]` (an indoor disturbance: a bias up to DEG
+    /// that varies over metres) and `dropout:P[:SEED]` (readings missing
+    /// with probability P).
+    #[arg(long, default_value = "none")]
+    compass_fault: CompassFaults,
     /// Perfect simulated odometry.
     #[arg(long)]
     no_odometry_noise: bool,
@@ -110,6 +126,7 @@ pub fn run(args: NavigateArgs) -> Result<()> {
         signal: args.homing,
         band: args.band,
         landmarks: args.landmarks,
+        heading: args.compass,
         seed: args.seed,
         max_duration: Duration::from_secs_f64(args.max_seconds),
         ..NavConfig::default()
@@ -127,6 +144,7 @@ pub fn run(args: NavigateArgs) -> Result<()> {
         start: args.start,
         noise: SimNoise {
             compass_sigma: args.compass_noise.to_radians(),
+            compass_faults: args.compass_fault.clone(),
             odometry: !args.no_odometry_noise,
         },
         seed: args.seed,

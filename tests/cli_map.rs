@@ -53,7 +53,7 @@ fn info_prints_the_table_and_json() {
     );
     let text = String::from_utf8(out.stdout).unwrap();
     assert!(
-        text.contains("places               3 (3 with a pose)"),
+        text.contains("places               3 (3 with a pose, 0 with a strip)"),
         "{text}"
     );
     assert!(
@@ -191,9 +191,8 @@ fn build_makes_a_map_of_a_rendered_grid() {
     assert_eq!(p["parameters"]["edges"], "grid");
     let text = cataglyph(&["map", "info", map.to_str().unwrap()]);
     ok(&text);
-    assert!(
-        String::from_utf8_lossy(&text.stdout).contains("places               9 (9 with a pose)")
-    );
+    assert!(String::from_utf8_lossy(&text.stdout)
+        .contains("places               9 (9 with a pose, 9 with a strip)"));
 
     // Places are named after their images and keep their poses.
     let json = dir.join("room.json");

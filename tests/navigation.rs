@@ -12,9 +12,13 @@
 use std::path::PathBuf;
 use std::sync::Arc;
 
-use cataglyph_app::navigate::{Job, Session};
+use cataglyph_app::navigate::{Job, Session, SimNoise};
 use cataglyph_core::{PlaceId, Pose2};
-use cataglyph_nav::{HomingSignal, NavConfig, NavError, NavFailure, NavReport, PanoramicCamera};
+use cataglyph_nav::navigator::HeadingChange;
+use cataglyph_nav::{
+    HeadingMode, HeadingSource, HomingSignal, LostReason, NavConfig, NavError, NavEvent,
+    NavFailure, NavReport, PanoramicCamera,
+};
 use cataglyph_render::{Scene, World};
 use cataglyph_robot::sim_link::spawn_pty;
 use cataglyph_robot::sim_pioneer::{PioneerSim, PioneerSimConfig};
@@ -151,11 +155,24 @@ fn simulate(
     config: NavConfig,
     seed: u64,
 ) -> (Result<NavReport, NavError>, NavReport, SimRobot) {
+    simulate_with(lab, start, goal, config, SimNoise::default(), seed)
+}
+
+/// [`simulate`] with the simulated robot's noise and compass faults.
+fn simulate_with(
+    lab: &Lab,
+    start: Pose2,
+    goal: PlaceId,
+    config: NavConfig,
+    noise: SimNoise,
+    seed: u64,
+) -> (Result<NavReport, NavError>, NavReport, SimRobot) {
     // The simulated robot as `cataglyph navigate` makes it: the default
-    // odometry and compass noise, seeded.
+    // odometry and compass noise (with `noise`'s faults), seeded.
     let job = Job {
         config,
         start: Some(start),
+        noise,
         seed,
         ..Job::new(goal)
     };
@@ -215,10 +232,18 @@ fn evaluate(lab: &Lab, signal: HomingSignal) -> usize {
         signal,
         ..NavConfig::default()
     };
+    evaluate_with(lab, &signal.to_string(), config, &SimNoise::default())
+}
+
+/// Ten seeded navigations in `lab` with `config` on a robot with `noise`
+/// (`label` names them in the output): the goals reached within 0.3 m.
+fn evaluate_with(lab: &Lab, label: &str, config: NavConfig, noise: &SimNoise) -> usize {
+    let signal = label;
     let mut reached = 0;
     let (mut ratios, mut legs, mut steps) = (Vec::new(), 0usize, 0u32);
     for (i, (start, from, goal)) in pairs(lab, 10).into_iter().enumerate() {
-        let (result, report, robot) = simulate(lab, start, goal, config, i as u64);
+        let (result, report, robot) =
+            simulate_with(lab, start, goal, config, noise.clone(), i as u64);
         let g = lab.session.places.place(goal).unwrap();
         let end = robot.truth();
         let gp = g.pose.unwrap();
@@ -299,6 +324,159 @@ fn every_signal_in_the_square_room() {
 #[ignore = "a measurement for docs/evaluation.md (about 15 minutes); make eval-navigation"]
 fn every_signal_in_the_corridor() {
     every_signal(&corridor());
+}
+
+/// A robot with the compass faults `faults`.
+fn faulty(faults: &str) -> SimNoise {
+    SimNoise {
+        compass_faults: faults.parse().unwrap(),
+        ..SimNoise::default()
+    }
+}
+
+/// Issue 15: a robot without a compass navigates by the visual heading
+/// (the default when the compass gives nothing): every goal with the default
+/// signal, nine of ten with the matched ALV aligned by it; the plain ALV is
+/// measured.
+#[test]
+#[ignore = "a measurement for docs/evaluation.md (about 10 minutes); make eval-navigation"]
+fn without_a_compass_in_the_robot_lab() {
+    let lab = lab();
+    let none = faulty("absent");
+    let run = |signal: HomingSignal| {
+        let config = NavConfig {
+            signal,
+            ..NavConfig::default()
+        };
+        evaluate_with(&lab, &format!("{signal} no-compass"), config, &none)
+    };
+    let essential = run(HomingSignal::Essential);
+    let matched = run(HomingSignal::AlvMatched);
+    let plain = run(HomingSignal::Alv);
+    println!(
+        "no compass, visual heading: essential {essential}/10, alv-matched {matched}/10, alv {plain}/10"
+    );
+    assert_eq!(
+        essential, 10,
+        "the default signal reached {essential} of 10"
+    );
+    assert!(matched >= 9, "the matched ALV reached {matched} of 10");
+}
+
+/// Issue 15: a magnetic compass in an indoor disturbance field (a bias of up
+/// to 40 degrees that varies over metres): the compass alone is measured,
+/// the compass fused with the visual fixes reaches every goal.
+#[test]
+#[ignore = "a measurement for docs/evaluation.md (about 15 minutes); make eval-navigation"]
+fn with_a_disturbed_compass_in_the_robot_lab() {
+    let lab = lab();
+    let field = faulty("field:40");
+    let run = |signal: HomingSignal, mode: HeadingMode| {
+        let config = NavConfig {
+            signal,
+            heading: Some(mode),
+            ..NavConfig::default()
+        };
+        evaluate_with(
+            &lab,
+            &format!("{signal} field:40 --compass {mode}"),
+            config,
+            &field,
+        )
+    };
+    let essential_robot = run(HomingSignal::Essential, HeadingMode::Robot);
+    let essential_fused = run(HomingSignal::Essential, HeadingMode::Fused);
+    let matched_robot = run(HomingSignal::AlvMatched, HeadingMode::Robot);
+    let matched_fused = run(HomingSignal::AlvMatched, HeadingMode::Fused);
+    println!(
+        "field:40: essential robot {essential_robot}/10, fused {essential_fused}/10; alv-matched robot {matched_robot}/10, fused {matched_fused}/10"
+    );
+    assert_eq!(essential_fused, 10, "fused reached {essential_fused} of 10");
+    assert!(matched_fused >= matched_robot);
+}
+
+/// One navigation of the robot lab without a compass: the loop takes the
+/// heading from its images (the default for a robot whose compass gives
+/// nothing), every step's heading from a visual fix.
+#[test]
+fn a_robot_without_a_compass_navigates_by_its_images() {
+    let lab = lab();
+    let (start, _, goal) = pairs(&lab, 1)[0];
+    let (result, report, robot) =
+        simulate_with(&lab, start, goal, NavConfig::default(), faulty("absent"), 0);
+    let end = robot.truth();
+    let g = lab.session.places.place(goal).unwrap().pose.unwrap();
+    let distance = (end.x - g.x).hypot(end.y - g.y);
+    assert!(
+        result.is_ok() && distance <= 0.3,
+        "{result:?}, {distance:.3} m"
+    );
+    let sources: Vec<HeadingSource> = report
+        .events
+        .iter()
+        .filter_map(|e| match e {
+            NavEvent::Step { heading_source, .. } => Some(*heading_source),
+            _ => None,
+        })
+        .collect();
+    assert!(!sources.is_empty());
+    assert!(
+        sources
+            .iter()
+            .all(|s| matches!(s, HeadingSource::Map | HeadingSource::Strip)),
+        "{sources:?}"
+    );
+}
+
+/// A compass that stops answering: with `--compass robot` the loop bridges
+/// the gaps on odometry (each gap an event) and stops the robot once it has
+/// driven the set distance without a reading; a compass that never reads
+/// stops it before it moves.
+#[test]
+fn a_compass_that_stops_reading_is_bridged_then_stops_the_robot() {
+    let lab = lab();
+    let (start, _, goal) = pairs(&lab, 1)[0];
+    let robot_mode = NavConfig {
+        heading: Some(HeadingMode::Robot),
+        ..NavConfig::default()
+    };
+    // Never a reading: no heading, no motion.
+    let (result, _, robot) = simulate_with(&lab, start, goal, robot_mode, faulty("absent"), 0);
+    let e = result.unwrap_err();
+    assert!(
+        matches!(e, NavError::Lost(LostReason::NoHeading { .. })),
+        "{e}"
+    );
+    assert!(robot.is_stopped());
+    assert_eq!(length(&robot.trajectory()), 0.0);
+    // Most readings dropped: odometry carries the heading between them.
+    let (result, report, robot) =
+        simulate_with(&lab, start, goal, robot_mode, faulty("dropout:0.7:3"), 0);
+    let changes: Vec<HeadingChange> = report
+        .events
+        .iter()
+        .filter_map(|e| match e {
+            NavEvent::Heading { change, .. } => Some(*change),
+            _ => None,
+        })
+        .collect();
+    assert!(
+        changes.contains(&HeadingChange::Lost),
+        "{changes:?} {result:?} {:?}",
+        report.events
+    );
+    assert!(changes.contains(&HeadingChange::Regained), "{changes:?}");
+    // Either it got there, or it stopped for the stale heading, at rest.
+    match result {
+        Ok(_) => {}
+        Err(NavError::Lost(LostReason::StaleHeading {
+            driven_m, limit_m, ..
+        })) => {
+            assert!(driven_m > limit_m)
+        }
+        Err(e) => panic!("{e}"),
+    }
+    assert!(robot.is_stopped());
 }
 
 #[test]

@@ -5,12 +5,15 @@
 //! - [`navigate`]: a navigation run on the simulated robot, the P2OS driver
 //!   against the protocol simulator, or the robot; its summary, trace and plot.
 //! - [`catchment`]: the return ratio of a map's places under a homing signal.
+//! - [`compass_eval`]: each heading source (magnetic compass, visual fixes,
+//!   fused) against the truth on rendered queries.
 //! - [`mapbuild`]: a place-signature map from a data set of panoramas.
 //! - [`world`]: worlds by name or file, their scenes, work on N threads.
 //! - [`plot`]: SVG plots of homing runs, navigation runs and home-vector fields.
 #![deny(missing_docs)]
 
 pub mod catchment;
+pub mod compass_eval;
 pub mod homing_eval;
 pub mod mapbuild;
 pub mod navigate;

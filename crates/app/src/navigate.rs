@@ -27,7 +27,7 @@ use cataglyph_core::geometry::ImageGeometry;
 use cataglyph_core::{PlaceId, Pose2};
 use cataglyph_localize::RecognizerConfig;
 use cataglyph_map::Map;
-use cataglyph_nav::navigator::Observer;
+use cataglyph_nav::navigator::{HeadingChange, Observer};
 use cataglyph_nav::{
     MapCamera, NavConfig, NavEvent, NavFailure, NavMap, NavReport, Navigator, PanoramaSource,
     PanoramicCamera, Robot, SweepSource,
@@ -41,8 +41,8 @@ use cataglyph_robot::{P2osConfig, P2osRobot, Ptu46, PtuConfig};
 use cataglyph_robot_api::acquisition::SweepPlan;
 use cataglyph_robot_api::{Camera, Compass, MobileBase};
 use cataglyph_sim::{
-    CompassNoise, OdometryNoise, PanoramaCameraConfig, PoseSource, SimPanoramaCamera, SimRobot,
-    SimRobotConfig,
+    CompassFaults, CompassNoise, OdometryNoise, PanoramaCameraConfig, PoseSource,
+    SimPanoramaCamera, SimRobot, SimRobotConfig,
 };
 use serde::Serialize;
 
@@ -116,10 +116,13 @@ pub struct Hardware {
 }
 
 /// The simulated robot's noise.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct SimNoise {
     /// Standard deviation of the simulated compass, radians.
     pub compass_sigma: f64,
+    /// What is wrong with the simulated compass (none, absent, a bias, an
+    /// indoor disturbance field, dropouts), in both simulators.
+    pub compass_faults: CompassFaults,
     /// Whether odometry is noisy (the simulator's default noise) or perfect.
     pub odometry: bool,
 }
@@ -128,6 +131,7 @@ impl Default for SimNoise {
     fn default() -> Self {
         Self {
             compass_sigma: 3f64.to_radians(),
+            compass_faults: CompassFaults::none(),
             odometry: true,
         }
     }
@@ -345,11 +349,10 @@ impl Session {
             ..PanoramaCameraConfig::default()
         };
         let lens = SimPanoramaCamera::new(scene, truth, config)?;
-        Ok(PanoramicCamera::new(
-            Box::new(lens),
-            geometry,
-            self.camera.extractor,
-        ))
+        Ok(
+            PanoramicCamera::new(Box::new(lens), geometry, self.camera.extractor)
+                .with_strip(self.camera.strip),
+        )
     }
 
     /// The simulated robot of `job` in `world`.
@@ -359,6 +362,7 @@ impl Session {
             compass: Some(CompassNoise {
                 bias: 0.0,
                 sigma: job.noise.compass_sigma,
+                faults: job.noise.compass_faults.clone(),
             }),
             ..SimRobotConfig::default()
         };
@@ -463,6 +467,7 @@ impl Session {
         let (world, dir) = self.sim_world(world)?;
         let sim = PioneerSim::new(PioneerSimConfig {
             start: self.start_pose(job.start)?,
+            compass: job.noise.compass_faults.clone(),
             ..PioneerSimConfig::default()
         })
         .context("the Pioneer simulator refused its configuration")?;
@@ -540,14 +545,17 @@ impl Session {
                 let ptu = Ptu46::connect(ptu, PtuConfig::default()).await?;
                 let first = cam.capture().await?;
                 let pinhole = Pinhole::new(first.width, first.height, focal)?;
-                Box::new(SweepSource::new(
-                    Box::new(ptu),
-                    Box::new(cam),
-                    Some(robot.clone() as Arc<dyn MobileBase>),
-                    sweep_plan(first.width, focal),
-                    pinhole,
-                    self.camera.extractor,
-                ))
+                Box::new(
+                    SweepSource::new(
+                        Box::new(ptu),
+                        Box::new(cam),
+                        Some(robot.clone() as Arc<dyn MobileBase>),
+                        sweep_plan(first.width, focal),
+                        pinhole,
+                        self.camera.extractor,
+                    )
+                    .with_strip(self.camera.strip),
+                )
             }
             Lens::Whole(geometry) => {
                 let first = cam.capture().await?;
@@ -559,11 +567,10 @@ impl Session {
                         first.height
                     );
                 }
-                Box::new(PanoramicCamera::new(
-                    Box::new(cam),
-                    geometry,
-                    self.camera.extractor,
-                ))
+                Box::new(
+                    PanoramicCamera::new(Box::new(cam), geometry, self.camera.extractor)
+                        .with_strip(self.camera.strip),
+                )
             }
         };
         let r = robot.clone();
@@ -766,6 +773,26 @@ pub fn progress_line(e: &NavEvent) -> Option<String> {
         ),
         NavEvent::Reached { goal } => format!("reached {goal}"),
         NavEvent::Stopped { reason } => format!("stopped: {reason}"),
+        NavEvent::Heading {
+            change,
+            heading_deg,
+            odometry_m,
+        } => {
+            match change {
+                HeadingChange::Lost => {
+                    format!("heading: no reading or fix; odometry from {heading_deg:.1} deg")
+                }
+                HeadingChange::Regained => {
+                    format!("heading: fixed again at {heading_deg:.1} deg after {odometry_m:.2} m on odometry")
+                }
+                HeadingChange::Outlier { off_deg } => {
+                    format!("heading: a visual fix {off_deg:.1} deg off the corrected compass, set aside")
+                }
+                HeadingChange::BiasReset { bias_deg } => {
+                    format!("heading: the compass's bias is now {bias_deg:.1} deg")
+                }
+            }
+        }
         NavEvent::Step { .. } => return None,
     })
 }

@@ -1,7 +1,10 @@
 //! What one homing step of the loop costs on the bundled robot-lab map: the
 //! rendered panorama, its features with and without descriptors, the
 //! essential-matrix check against one place, the matched ALV's and the
-//! scale-space home vector against it, and a global localisation.
+//! scale-space home vector against it, a global localisation, and the
+//! visual heading fixes on top of it: the verified geometry's (given the
+//! localisation) and the image-difference compass's (the panorama's strip
+//! against the place's, and the strip itself).
 //!
 //! ```sh
 //! cargo bench -p cataglyph-nav --bench step
@@ -10,9 +13,11 @@ use std::path::PathBuf;
 use std::sync::Arc;
 
 use cataglyph_core::Pose2;
+use cataglyph_core::{Strip, StripSampler};
 use cataglyph_features::Extractor;
 use cataglyph_localize::{LandmarkSource, RecognizerConfig};
 use cataglyph_map::Map;
+use cataglyph_nav::heading::{map_fix, strip_fix, HeadingConfig};
 use cataglyph_nav::places::{matched_vector, scale_vector};
 use cataglyph_nav::source::frame_to_gray;
 use cataglyph_nav::{MapCamera, NavConfig, NavMap};
@@ -83,6 +88,27 @@ fn step(c: &mut Criterion) {
     g.bench_function("localise among all 36 places", |b| {
         b.iter(|| nav.recognizer().localize(&features).unwrap())
     });
+    // The heading on top of localisation.
+    let place = nav.place(target).unwrap();
+    let located = nav
+        .recognizer()
+        .localize_among(&features, &[target])
+        .unwrap();
+    let verified = located.best().expect("the panorama verifies against 1_3");
+    g.bench_function("visual heading fix from the verified geometry", |b| {
+        b.iter(|| map_fix(place, verified))
+    });
+    let spec = camera.strip.expect("the bundled map stores strips");
+    let sampler = StripSampler::new(&geometry, spec, 0.0).unwrap();
+    g.bench_function("the panorama's strip (360 x 12)", |b| {
+        b.iter(|| sampler.strip(&image).unwrap())
+    });
+    let strip = Strip::of_image(&image, &geometry, spec).unwrap();
+    let min = HeadingConfig::default().min_distinctness;
+    g.bench_function(
+        "visual heading fix from the image-difference compass",
+        |b| b.iter(|| strip_fix(place, &strip, min).unwrap()),
+    );
     g.finish();
 }
 

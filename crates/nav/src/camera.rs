@@ -8,6 +8,7 @@
 
 use cataglyph_core::dataset::ImageSource;
 use cataglyph_core::geometry::ImageGeometry;
+use cataglyph_core::StripSpec;
 use cataglyph_features::{DetectorKind, Extractor, Selection};
 use cataglyph_map::{MapProvenance, Provenance};
 
@@ -25,6 +26,9 @@ pub struct MapCamera {
     pub camera_height: Option<f64>,
     /// Where the map's images came from (the data set's `source`), when recorded.
     pub source: Option<ImageSource>,
+    /// The shape of the places' strips, when the map stores strips: live
+    /// panoramas make theirs the same way for the image-difference compass.
+    pub strip: Option<StripSpec>,
 }
 
 impl MapCamera {
@@ -70,6 +74,9 @@ impl MapCamera {
             duplicates,
             max_features: made.max_features,
         };
+        if let Some(spec) = &made.strip {
+            spec.validate().map_err(|e| bad("strip", &e))?;
+        }
         let camera_height = match made.camera_height {
             None => None,
             Some(h) if h.is_finite() && h > 0.0 => Some(h),
@@ -84,6 +91,7 @@ impl MapCamera {
             geometry,
             camera_height,
             source,
+            strip: made.strip,
         })
     }
 

@@ -40,6 +40,9 @@ pub enum NavError {
     /// A setting that cannot work.
     #[error("configuration: {0}")]
     Config(#[from] ConfigProblem),
+    /// A panorama's strip could not be made.
+    #[error("strip: {0}")]
+    Strip(#[from] cataglyph_core::strip::StripError),
     /// A worker thread (stitching, feature extraction) panicked.
     #[error("{task} panicked: {message}")]
     Panicked {
@@ -146,9 +149,26 @@ pub enum LostReason {
     /// Localised again and again, and never at a place it could confirm.
     #[error("{0} localisations, and no place where the robot believed it was could be reached and confirmed")]
     Unconfirmed(u32),
-    /// The compass gave no heading where one was needed.
-    #[error("the compass gives no heading")]
-    NoCompassHeading,
+    /// The heading source has given no heading yet (no compass reading, no
+    /// visual fix).
+    #[error(
+        "no heading: the {mode} heading source has given none (no compass reading, no visual fix)"
+    )]
+    NoHeading {
+        /// The heading mode (`robot`, `visual`, `fused`).
+        mode: &'static str,
+    },
+    /// Odometry carried the heading as far as it may, and still no reading
+    /// or fix.
+    #[error("no heading: the {mode} heading source gave no reading or fix for {driven_m:.2} m of driving, and odometry carries a heading {limit_m:.1} m at most")]
+    StaleHeading {
+        /// The heading mode.
+        mode: &'static str,
+        /// Metres driven on odometry alone.
+        driven_m: f64,
+        /// The most allowed.
+        limit_m: f64,
+    },
     /// A homing leg on its own ([`crate::Navigator::home`]) ended without
     /// arriving.
     #[error("homing to {place} did not arrive: {why}")]
@@ -182,6 +202,11 @@ pub enum ConfigProblem {
     /// A speed that is not positive.
     #[error("speeds must be positive")]
     Speeds,
+    /// Heading settings that cannot work.
+    #[error(
+        "heading: the odometry distance and the gate must be positive, the bias gain within (0, 1]"
+    )]
+    Heading,
     /// A drive of a negative or infinite distance.
     #[error("a drive of {0} m: a distance is finite and not negative")]
     Distance(f64),

@@ -14,6 +14,9 @@
 //!   camera, or a pan-tilt sweep ([`sweep`]);
 //! - [`motion`]: turning and driving a distance with velocity commands;
 //! - [`camera`]: how the map's panoramas were taken ([`MapCamera`]);
+//! - [`heading`]: the heading the loop steers by: the magnetic compass,
+//!   fixes from the images (the verified geometry, the image-difference
+//!   compass), both fused, odometry between fixes;
 //! - [`places`]: the map as the loop uses it ([`NavMap`]), and the home
 //!   vectors over shared landmarks;
 //! - [`navigator`]: the loop ([`Navigator`]), its events and report.
@@ -21,6 +24,7 @@
 
 pub mod camera;
 mod error;
+pub mod heading;
 pub mod motion;
 pub mod navigator;
 pub mod places;
@@ -29,6 +33,7 @@ pub mod sweep;
 
 pub use camera::MapCamera;
 pub use error::{BlindFrame, ConfigProblem, LostReason, MapProblem, NavError};
+pub use heading::{HeadingMode, HeadingSource, HeadingTracker};
 pub use navigator::{
     HomingSignal, LegReport, NavConfig, NavEvent, NavFailure, NavReport, Navigator, Robot,
 };

@@ -3,7 +3,7 @@
 
 use std::collections::HashMap;
 
-use cataglyph_core::{Bearing, Feature, PlaceId, Pose2};
+use cataglyph_core::{Bearing, Feature, PlaceId, Pose2, Strip};
 use cataglyph_homing::{
     matched_home_vector, scale_home_vector, ElevationBand, HomeVector, ScaledPair, Snapshot,
 };
@@ -48,6 +48,9 @@ pub struct NavPlace {
     pub compass: f64,
     /// Its features' bearings (the ALV snapshot before band selection).
     pub bearings: Vec<Bearing>,
+    /// Its panorama's strip, for the image-difference compass (maps made
+    /// before strips were stored have none).
+    pub strip: Option<Strip>,
 }
 
 /// A map ready to navigate: places, recogniser, planner.
@@ -75,6 +78,7 @@ impl NavMap {
                 pose: p.pose,
                 compass,
                 bearings: p.features.iter().map(|f| f.bearing).collect(),
+                strip: p.strip.clone(),
             });
         }
         let recognizer = recognizer(map, config)?;

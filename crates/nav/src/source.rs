@@ -4,7 +4,9 @@
 //! the robot's frame (azimuth 0 = the robot's forward axis).
 
 use cataglyph_core::geometry::ImageGeometry;
-use cataglyph_core::{Feature, Gray};
+use std::sync::Arc;
+
+use cataglyph_core::{Feature, Gray, Strip, StripSampler, StripSpec};
 use cataglyph_features::Extractor;
 use cataglyph_robot_api::{BoxFuture, Camera, Frame};
 
@@ -15,6 +17,9 @@ use crate::{BlindFrame, NavError};
 pub struct Observation {
     /// Bearings in the robot's frame, with descriptors when they were asked for.
     pub features: Vec<Feature>,
+    /// The panorama's strip in the robot's frame, when the source was given
+    /// the map's strip shape (for the image-difference compass).
+    pub strip: Option<Strip>,
 }
 
 /// A source of panoramas for the navigation loop.
@@ -68,6 +73,9 @@ pub struct PanoramicCamera {
     camera: Box<dyn Camera>,
     geometry: ImageGeometry,
     extractor: Extractor,
+    strip: Option<StripSpec>,
+    /// Made on the first panorama with a strip.
+    sampler: Option<Arc<StripSampler>>,
 }
 
 impl PanoramicCamera {
@@ -78,7 +86,17 @@ impl PanoramicCamera {
             camera,
             geometry,
             extractor,
+            strip: None,
+            sampler: None,
         }
+    }
+
+    /// The same camera making each panorama's strip of shape `spec` too
+    /// (the map's: [`crate::MapCamera::strip`]).
+    pub fn with_strip(mut self, spec: Option<StripSpec>) -> Self {
+        self.strip = spec;
+        self.sampler = None;
+        self
     }
 }
 
@@ -93,15 +111,21 @@ impl PanoramaSource for PanoramicCamera {
             };
             // Detection is seconds of CPU on a large panorama: off the runtime's
             // worker so that the robot's link keeps being served.
+            if let (Some(spec), None) = (self.strip, &self.sampler) {
+                self.sampler = Some(Arc::new(StripSampler::new(&self.geometry, spec, 0.0)?));
+            }
             let geometry = self.geometry.clone();
-            let features =
-                tokio::task::spawn_blocking(move || extractor.features(&image, &geometry))
-                    .await
-                    .map_err(|e| NavError::Panicked {
-                        task: "feature extraction",
-                        message: e.to_string(),
-                    })??;
-            Ok(Observation { features })
+            let sampler = self.sampler.clone();
+            let (features, strip) = tokio::task::spawn_blocking(move || {
+                let strip: Option<Strip> = sampler.map(|s| s.strip(&image)).transpose()?;
+                Ok::<_, NavError>((extractor.features(&image, &geometry)?, strip))
+            })
+            .await
+            .map_err(|e| NavError::Panicked {
+                task: "feature extraction",
+                message: e.to_string(),
+            })??;
+            Ok(Observation { features, strip })
         })
     }
 }

@@ -5,8 +5,9 @@
 use std::sync::Arc;
 
 use cataglyph_core::angle::wrap_two_pi;
-use cataglyph_core::{Bearing, Feature};
+use cataglyph_core::{Bearing, Feature, Strip, StripSpec};
 use cataglyph_features::Extractor;
+use cataglyph_panorama::blend::compose;
 use cataglyph_panorama::features::sweep_features;
 use cataglyph_panorama::stitch::register_sequence;
 use cataglyph_panorama::{Gray, Pinhole, StitchOptions};
@@ -25,6 +26,7 @@ pub struct SweepSource {
     pinhole: Pinhole,
     stitch: StitchOptions,
     extractor: Extractor,
+    strip: Option<StripSpec>,
 }
 
 impl SweepSource {
@@ -46,7 +48,15 @@ impl SweepSource {
             pinhole,
             stitch: StitchOptions::default(),
             extractor,
+            strip: None,
         }
+    }
+
+    /// The same source making each panorama's strip of shape `spec` too
+    /// (the map's: [`crate::MapCamera::strip`]), from the stitched cylinder.
+    pub fn with_strip(mut self, spec: Option<StripSpec>) -> Self {
+        self.strip = spec;
+        self
     }
 }
 
@@ -80,10 +90,25 @@ impl PanoramaSource for SweepSource {
                 descriptors: describe,
                 ..self.extractor
             };
-            let (pinhole, stitch) = (self.pinhole, self.stitch);
-            let features = tokio::task::spawn_blocking(move || {
+            let (pinhole, stitch, spec) = (self.pinhole, self.stitch, self.strip);
+            let (features, strip) = tokio::task::spawn_blocking(move || {
                 let registration = register_sequence(&images, &pinhole, Some(&pans), &stitch)?;
-                sweep_features(&images, &registration, &extractor)
+                let features = sweep_features(&images, &registration, &extractor)?;
+                // The strip of the stitched cylinder, which starts at the
+                // first view: turned into the robot's frame.
+                let strip = match spec {
+                    Some(spec) => {
+                        let pano = compose(&images, registration, stitch.blend)?;
+                        Some(Strip::of_turned_image(
+                            &pano.image,
+                            &pano.geometry,
+                            spec,
+                            first,
+                        )?)
+                    }
+                    None => None,
+                };
+                Ok::<_, NavError>((features, strip))
             })
             .await
             .map_err(|e| NavError::Panicked {
@@ -98,7 +123,7 @@ impl PanoramaSource for SweepSource {
                     ..f
                 })
                 .collect();
-            Ok(Observation { features })
+            Ok(Observation { features, strip })
         })
     }
 }

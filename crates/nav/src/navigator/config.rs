@@ -6,6 +6,7 @@ use std::time::Duration;
 use cataglyph_homing::{ElevationBand, HomingSignal};
 use cataglyph_localize::LandmarkSource;
 
+use crate::heading::{HeadingConfig, HeadingMode};
 use crate::motion::DriveConfig;
 use crate::{ConfigProblem, NavError};
 
@@ -32,6 +33,11 @@ pub struct NavConfig {
     /// home on: every descriptor match (the default) or the verified
     /// geometry's inliers.
     pub landmarks: LandmarkSource,
+    /// Where the heading comes from; `None`: fused when the robot's compass
+    /// reads at the start, visual when it does not.
+    pub heading: Option<HeadingMode>,
+    /// The heading tracker's settings.
+    pub heading_config: HeadingConfig,
     /// Empty projections in a row that a leg survives (the paper: five).
     pub max_empty_in_row: u32,
     /// Steps after which a leg has failed.
@@ -63,6 +69,8 @@ impl Default for NavConfig {
             via_arrival_step: 0.13,
             band: ElevationBand::AboutHorizon(10f64.to_radians()),
             landmarks: LandmarkSource::default(),
+            heading: None,
+            heading_config: HeadingConfig::default(),
             max_empty_in_row: 5,
             max_steps_per_leg: 40,
             max_relocalisations: 6,
@@ -95,6 +103,17 @@ impl NavConfig {
             && positive(self.at_place_parallax))
         {
             return Err(ConfigProblem::Parallaxes.into());
+        }
+        let h = &self.heading_config;
+        if !(positive(h.max_odometry)
+            && positive(h.gate)
+            && h.gate_per_metre.is_finite()
+            && h.gate_per_metre >= 0.0
+            && h.bias_gain > 0.0
+            && h.bias_gain <= 1.0
+            && h.min_distinctness.is_finite())
+        {
+            return Err(ConfigProblem::Heading.into());
         }
         if !(positive(self.drive.speed) && positive(self.drive.creep)) {
             return Err(ConfigProblem::Speeds.into());

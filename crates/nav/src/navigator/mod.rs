@@ -43,10 +43,13 @@ mod step;
 
 pub use cataglyph_homing::HomingSignal;
 pub use config::NavConfig;
-pub use report::{LegReport, NavEvent, NavFailure, NavReport};
+pub use report::{HeadingChange, LegReport, NavEvent, NavFailure, NavReport};
 
 use step::{for_leg, Decision, Leg, Move, StepInput};
 
+use crate::heading::{
+    map_fix, visual_fix, Heading, HeadingMode, HeadingNote, HeadingTracker, VisualFix,
+};
 use crate::motion::{drive, turn, DriveOutcome};
 use crate::{LostReason, MapProblem, NavError, NavMap, Observation, PanoramaSource};
 
@@ -54,11 +57,16 @@ use crate::{LostReason, MapProblem, NavError, NavMap, Observation, PanoramaSourc
 pub struct Robot<'a> {
     /// The base.
     pub base: &'a dyn MobileBase,
-    /// The compass.
+    /// The compass (read only when the heading mode uses it; one that never
+    /// reads is a robot without a compass).
     pub compass: &'a dyn Compass,
     /// Where panoramas come from.
     pub panorama: &'a mut dyn PanoramaSource,
 }
+
+/// State updates the loop waits for a first compass reading (2 s of a
+/// Pioneer's SIPs) before it has no heading.
+const FIRST_READING_UPDATES: u32 = 20;
 
 /// Called with every event as it happens (progress lines, traces).
 pub type Observer<'a> = Box<dyn FnMut(&NavEvent) + Send + 'a>;
@@ -104,9 +112,54 @@ struct Run<'r, 'a> {
     report: NavReport,
     rng: ChaCha8Rng,
     started: Instant,
+    heading: HeadingTracker,
 }
 
 impl Run<'_, '_> {
+    /// The heading now, from the compass (when the mode reads it), the
+    /// odometry and `fix`; what the tracker noticed becomes an event.
+    async fn heading(&mut self, fix: Option<VisualFix>) -> Result<Heading, NavError> {
+        let mut compass = if self.heading.mode().uses_compass() {
+            self.robot.compass.compass_heading()
+        } else {
+            None
+        };
+        // Before the first heading there is nothing for odometry to carry:
+        // a compass that missed a reading gets a few more state updates.
+        let mode = self.heading.mode();
+        let fixed = fix.is_some() && mode.uses_images();
+        if compass.is_none() && !fixed && mode.uses_compass() && !self.heading.has_heading() {
+            for _ in 0..FIRST_READING_UPDATES {
+                self.robot.base.next_state().await?;
+                compass = self.robot.compass.compass_heading();
+                if compass.is_some() {
+                    break;
+                }
+            }
+        }
+        let odometry = self.robot.base.state().pose;
+        let (heading, note) = self.heading.update(odometry, compass, fix)?;
+        let change = match note {
+            HeadingNote::None => None,
+            HeadingNote::Lost => Some(HeadingChange::Lost),
+            HeadingNote::Regained => Some(HeadingChange::Regained),
+            HeadingNote::Outlier(off) => Some(HeadingChange::Outlier {
+                off_deg: off.to_degrees(),
+            }),
+            HeadingNote::BiasReset(b) => Some(HeadingChange::BiasReset {
+                bias_deg: b.to_degrees(),
+            }),
+        };
+        if let Some(change) = change {
+            self.emit(NavEvent::Heading {
+                change,
+                heading_deg: heading.value.to_degrees(),
+                odometry_m: heading.odometry_m,
+            });
+        }
+        Ok(heading)
+    }
+
     fn emit(&mut self, event: NavEvent) {
         tracing::info!(event = ?event, "navigation");
         if let Some(o) = self.observer.as_mut() {
@@ -156,7 +209,12 @@ impl<'m> Navigator<'m> {
         observer: Option<Observer<'r>>,
         task: Task,
     ) -> Result<NavReport, NavFailure> {
+        let mode = self
+            .config
+            .heading
+            .unwrap_or_else(|| HeadingMode::default_for(robot.compass.compass_heading().is_some()));
         let mut run = Run {
+            heading: HeadingTracker::new(mode, self.config.heading_config),
             robot,
             observer,
             report: NavReport {
@@ -329,6 +387,12 @@ impl<'m> Navigator<'m> {
         // and checks.
         let ambiguous = loc.ambiguous || best.place != first.place;
         let (place, parallax) = (best.place, best.parallax);
+        // The best place's geometry gives the heading (a visual fix).
+        let fix = self
+            .map
+            .place(place)
+            .map(|p| VisualFix::Map(map_fix(p, best)));
+        run.heading(fix).await?;
         let homing_there = ambiguous || parallax > self.config.at_place_parallax;
         run.emit(NavEvent::Localised {
             place: best.name.clone(),
@@ -379,8 +443,6 @@ impl<'m> Navigator<'m> {
         let mut source = for_leg(
             self.config.signal,
             Leg {
-                map: self.map,
-                to,
                 place: &target.name,
                 home,
                 band,
@@ -389,6 +451,11 @@ impl<'m> Navigator<'m> {
                 max_empty_in_row: self.config.max_empty_in_row,
             },
         );
+        let visual = run.heading.mode().uses_images();
+        // Fixes from the verified geometry need descriptors; with a strip at
+        // the place and a signal that needs none, the image-difference
+        // compass does without.
+        let describe = source.needs_descriptors() || (visual && target.strip.is_none());
         let mut step_length = self.config.step;
         let mut previous: Option<f64> = None;
         let mut steps = 0u32;
@@ -400,22 +467,32 @@ impl<'m> Navigator<'m> {
             if steps >= self.config.max_steps_per_leg {
                 break Some(format!("no arrival in {steps} steps"));
             }
-            let compass = run
-                .robot
-                .compass
-                .compass_heading()
-                .ok_or(LostReason::NoCompassHeading)?;
-            let obs = run
-                .robot
-                .panorama
-                .acquire(source.needs_descriptors())
-                .await?;
+            let obs = run.robot.panorama.acquire(describe).await?;
+            // One matching against the target serves the signal and the
+            // heading.
+            let evidence = if describe {
+                Some(self.map.recognizer().against(&obs.features, to)?)
+            } else {
+                None
+            };
+            let fix = if visual {
+                let verified = evidence.as_ref().and_then(|e| e.verified.as_ref());
+                visual_fix(
+                    target,
+                    verified,
+                    obs.strip.as_ref(),
+                    self.config.heading_config.min_distinctness,
+                )
+            } else {
+                None
+            };
+            let heading = run.heading(fix).await?;
             let bearings: Vec<Bearing> = obs.features.iter().map(|f| f.bearing).collect();
-            let current = Snapshot::new(in_band(&bearings, band), compass);
+            let current = Snapshot::new(in_band(&bearings, band), heading.value);
             let decided = source.step(StepInput {
-                features: &obs.features,
+                evidence: evidence.as_ref(),
                 current: &current,
-                compass,
+                heading: heading.value,
                 rng: &mut run.rng,
             })?;
             let Move {
@@ -448,7 +525,7 @@ impl<'m> Navigator<'m> {
             }
             turn(
                 run.robot.base,
-                wrap_pi(direction - compass),
+                wrap_pi(direction - heading.value),
                 &self.config.drive,
             )
             .await?;
@@ -465,6 +542,8 @@ impl<'m> Navigator<'m> {
                 kind,
                 parallax_deg: parallax.map(f64::to_degrees),
                 direction_deg: direction.to_degrees(),
+                heading_deg: heading.value.to_degrees(),
+                heading_source: heading.source,
                 driven_m: driven,
                 features: current.bearings.len(),
                 home_magnitude,

@@ -5,6 +5,7 @@ use cataglyph_homing::StepKind;
 use serde::Serialize;
 
 use super::HomingSignal;
+use crate::heading::HeadingSource;
 use crate::NavError;
 
 /// What the loop did, event by event (also emitted through `tracing`).
@@ -47,14 +48,27 @@ pub enum NavEvent {
         kind: Option<StepKind>,
         /// With the essential matrix: the median parallax to the target, degrees.
         parallax_deg: Option<f64>,
-        /// Its direction in the compass frame, degrees.
+        /// Its direction in the map's frame, degrees.
         direction_deg: f64,
+        /// The heading the robot steered by, degrees, map frame.
+        heading_deg: f64,
+        /// Where that heading came from.
+        heading_source: HeadingSource,
         /// The length driven, metres (odometry).
         driven_m: f64,
         /// Features in the band.
         features: usize,
         /// Length of the home vector, when one was computed.
         home_magnitude: Option<f64>,
+    },
+    /// The heading source changed its state (see [`HeadingChange`]).
+    Heading {
+        /// What happened.
+        change: HeadingChange,
+        /// The heading now, degrees, map frame.
+        heading_deg: f64,
+        /// Metres driven on odometry alone so far.
+        odometry_m: f64,
     },
     /// A leg ended.
     Leg(LegReport),
@@ -67,6 +81,28 @@ pub enum NavEvent {
     Stopped {
         /// Why.
         reason: String,
+    },
+}
+
+/// What the heading source did ([`NavEvent::Heading`]).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[serde(tag = "change", rename_all = "kebab-case")]
+pub enum HeadingChange {
+    /// No compass reading and no visual fix: the heading is odometry's until
+    /// one comes back (for a set distance at most).
+    Lost,
+    /// A reading or a fix again.
+    Regained,
+    /// Fused: a visual fix disagreed with the corrected compass and was set
+    /// aside.
+    Outlier {
+        /// Fix minus corrected compass, degrees.
+        off_deg: f64,
+    },
+    /// Fused: fixes agreed on a new compass bias.
+    BiasReset {
+        /// The new bias, degrees.
+        bias_deg: f64,
     },
 }
 

@@ -15,31 +15,32 @@
 //!   leg, so that a reversal far from the place is not an arrival.
 
 use cataglyph_core::angle::wrap_pi;
-use cataglyph_core::{Feature, PlaceId};
 use cataglyph_homing::{ElevationBand, HomingController, HomingFailure, Snapshot, Step, StepKind};
-use cataglyph_localize::{Hypothesis, LandmarkPair, LandmarkSource};
+use cataglyph_localize::{Hypothesis, LandmarkPair, LandmarkSource, PlaceEvidence};
 use rand_chacha::ChaCha8Rng;
 
 use super::HomingSignal;
 use crate::places::{in_band, matched_vector, scale_vector};
-use crate::{MapProblem, NavError, NavMap};
+use crate::{MapProblem, NavError};
 
-/// What a step sees: the panorama's features, the snapshot of those in the
-/// homing band (compass-aligned), the compass, and the run's random numbers.
+/// What a step sees: what the panorama shares with the target's signature,
+/// the snapshot of its features in the homing band (aligned by the
+/// heading), the heading, and the run's random numbers.
 pub(super) struct StepInput<'a> {
-    /// Every feature of the panorama (with descriptors when the signal asked).
-    pub features: &'a [Feature],
-    /// The band's bearings with the compass heading.
+    /// The panorama matched once against the target (when it has
+    /// descriptors): shared landmarks and the verified geometry.
+    pub evidence: Option<&'a PlaceEvidence>,
+    /// The band's bearings with the heading.
     pub current: &'a Snapshot,
-    /// The compass heading, radians.
-    pub compass: f64,
+    /// The heading, radians, in the map's frame (see [`crate::heading`]).
+    pub heading: f64,
     /// The run's seeded random numbers (the paper's random steps).
     pub rng: &'a mut ChaCha8Rng,
 }
 
-/// Where to go next, in the world frame of the compass.
+/// Where to go next, in the map's frame.
 pub(super) struct Move {
-    /// Direction, radians counter-clockwise from the compass's north.
+    /// Direction, radians counter-clockwise in the map's frame.
     pub direction: f64,
     /// A factor of the current step length.
     pub length: f64,
@@ -133,34 +134,20 @@ impl StepSource for AlvStep {
 /// against the place's signature; arrived when nearly every match is
 /// explained without a baseline (the median parallax is below the arrival
 /// parallax). A step without a verified match is the ALV's.
-pub(super) struct EssentialStep<'m> {
-    map: &'m NavMap,
-    to: PlaceId,
+pub(super) struct EssentialStep {
     arrival_parallax: f64,
     fallback: AlvStep,
 }
 
-impl<'m> EssentialStep<'m> {
-    /// Homing to the place `to` of `map`, arrived below `arrival_parallax`
-    /// radians; `fallback` when nothing verifies.
-    pub fn new(map: &'m NavMap, to: PlaceId, arrival_parallax: f64, fallback: AlvStep) -> Self {
+impl EssentialStep {
+    /// Homing to the leg's place, arrived below `arrival_parallax` radians;
+    /// `fallback` when nothing verifies.
+    pub fn new(arrival_parallax: f64, fallback: AlvStep) -> Self {
         Self {
-            map,
-            to,
             arrival_parallax,
             fallback,
         }
     }
-}
-
-/// The best verified match of `features` against the place `to`, if any.
-fn verify(map: &NavMap, features: &[Feature], to: PlaceId) -> Result<Option<Hypothesis>, NavError> {
-    Ok(map
-        .recognizer()
-        .localize_among(features, &[to])?
-        .hypotheses
-        .into_iter()
-        .next())
 }
 
 /// At the place nearly every match is explained without a baseline; a few
@@ -169,7 +156,7 @@ fn at_place(h: &Hypothesis, arrival_parallax: f64) -> bool {
     h.parallax < arrival_parallax && 2 * h.inliers >= h.matches
 }
 
-impl StepSource for EssentialStep<'_> {
+impl StepSource for EssentialStep {
     fn needs_descriptors(&self) -> bool {
         true
     }
@@ -179,14 +166,14 @@ impl StepSource for EssentialStep<'_> {
     }
 
     fn step(&mut self, input: StepInput<'_>) -> Result<Decision, NavError> {
-        let Some(h) = verify(self.map, input.features, self.to)? else {
+        let Some(h) = input.evidence.and_then(|e| e.verified.as_ref()) else {
             return self.fallback.step(input);
         };
-        if at_place(&h, self.arrival_parallax) {
+        if at_place(h, self.arrival_parallax) {
             return Ok(Decision::Arrived);
         }
         Ok(Decision::Move(Move {
-            direction: wrap_pi(h.direction + input.compass),
+            direction: wrap_pi(h.direction + input.heading),
             length: 1.0,
             kind: None,
             home_magnitude: None,
@@ -202,9 +189,7 @@ impl StepSource for EssentialStep<'_> {
 /// minimum is the place) or scale space ([`scale_vector`]). Arrival when the verified matches show
 /// no parallax; a view without a shared landmark follows the paper's
 /// empty-projection rule.
-pub(super) struct SharedLandmarkStep<'m> {
-    map: &'m NavMap,
-    to: PlaceId,
+pub(super) struct SharedLandmarkStep {
     band: ElevationBand,
     landmarks: LandmarkSource,
     /// The compass heading the target's panorama was taken at.
@@ -214,7 +199,7 @@ pub(super) struct SharedLandmarkStep<'m> {
     controller: HomingController,
 }
 
-impl StepSource for SharedLandmarkStep<'_> {
+impl StepSource for SharedLandmarkStep {
     fn needs_descriptors(&self) -> bool {
         true
     }
@@ -224,27 +209,25 @@ impl StepSource for SharedLandmarkStep<'_> {
     }
 
     fn step(&mut self, input: StepInput<'_>) -> Result<Decision, NavError> {
-        // One matching serves the arrival check and the landmarks.
-        let evidence = self.map.recognizer().against(input.features, self.to)?;
-        let verified = evidence.verified;
-        if verified
-            .as_ref()
-            .is_some_and(|h| at_place(h, self.arrival_parallax))
-        {
+        // One matching (the loop's) serves the arrival check and the
+        // landmarks.
+        let verified = input.evidence.and_then(|e| e.verified.as_ref());
+        if verified.is_some_and(|h| at_place(h, self.arrival_parallax)) {
             return Ok(Decision::Arrived);
         }
-        let shared = match (self.landmarks, &verified) {
-            (LandmarkSource::Matches, _) => evidence.landmarks,
-            (LandmarkSource::Inliers, Some(h)) => h.landmarks.clone(),
-            (LandmarkSource::Inliers, None) => Vec::new(),
+        let shared: &[LandmarkPair] = match (self.landmarks, input.evidence, verified) {
+            (LandmarkSource::Matches, Some(e), _) => &e.landmarks,
+            (LandmarkSource::Inliers, _, Some(h)) => &h.landmarks,
+            _ => &[],
         };
         let pairs: Vec<LandmarkPair> = shared
-            .into_iter()
+            .iter()
             .filter(|p| in_band(p, self.band))
+            .cloned()
             .collect();
         let vector = match self.signal {
-            HomingSignal::Scale => scale_vector(&pairs, input.compass),
-            _ => matched_vector(&pairs, input.compass, self.home_heading),
+            HomingSignal::Scale => scale_vector(&pairs, input.heading),
+            _ => matched_vector(&pairs, input.heading, self.home_heading),
         };
         match self.controller.step_from(vector, input.rng) {
             Ok(s) => Ok(Decision::Move(Move {
@@ -257,12 +240,8 @@ impl StepSource for SharedLandmarkStep<'_> {
 }
 
 /// What a leg's step source is made from.
-pub(super) struct Leg<'m, 'a> {
-    /// The map.
-    pub map: &'m NavMap,
-    /// The target place.
-    pub to: PlaceId,
-    /// Its name.
+pub(super) struct Leg<'a> {
+    /// The target's name.
     pub place: &'a str,
     /// Its snapshot in the homing band, with its compass heading.
     pub home: Snapshot,
@@ -277,14 +256,12 @@ pub(super) struct Leg<'m, 'a> {
 }
 
 /// The step source of `signal` for `leg`.
-pub(super) fn for_leg<'m>(signal: HomingSignal, leg: Leg<'m, '_>) -> Box<dyn StepSource + 'm> {
+pub(super) fn for_leg(signal: HomingSignal, leg: Leg<'_>) -> Box<dyn StepSource> {
     let home_heading = leg.home.heading;
     let alv = AlvStep::new(leg.home, leg.place, leg.max_empty_in_row);
     match signal {
         HomingSignal::Alv => Box::new(alv),
         HomingSignal::AlvMatched | HomingSignal::Scale => Box::new(SharedLandmarkStep {
-            map: leg.map,
-            to: leg.to,
             band: leg.band,
             landmarks: leg.landmarks,
             home_heading,
@@ -292,11 +269,6 @@ pub(super) fn for_leg<'m>(signal: HomingSignal, leg: Leg<'m, '_>) -> Box<dyn Ste
             signal,
             controller: HomingController::new(leg.max_empty_in_row),
         }),
-        HomingSignal::Essential => Box::new(EssentialStep::new(
-            leg.map,
-            leg.to,
-            leg.arrival_parallax,
-            alv,
-        )),
+        HomingSignal::Essential => Box::new(EssentialStep::new(leg.arrival_parallax, alv)),
     }
 }
