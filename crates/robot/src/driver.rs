@@ -119,8 +119,9 @@ impl Shared {
         s.motors_enabled = sip.flags & FLAG_MOTORS != 0;
         s.estop = sip.flags & FLAG_ESTOP != 0;
         s.moving = sip.moving;
-        // The compass turns clockwise; the project's angles turn counter-clockwise.
-        s.compass = sip.compass_deg().map(|d| wrap_pi(-d.to_radians()));
+        // The compass turns clockwise; the project's angles turn
+        // counter-clockwise. (Adding zero turns the -0 of north into 0.)
+        s.compass = sip.compass_deg().map(|d| wrap_pi(-d.to_radians()) + 0.0);
         for (n, range) in &sip.sonar {
             let m = f64::from(*range) * p.range_conv_mm / 1000.0;
             match s.sonar.iter_mut().find(|(k, _)| k == n) {

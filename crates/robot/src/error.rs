@@ -32,7 +32,7 @@ pub enum RobotError {
         message: String,
     },
     /// Nothing came back at any rate tried.
-    #[error("{port}: no answer to SYNC at {tried} (is the robot on and the cable in?)")]
+    #[error("{port}: no answer to SYNC at {tried} ({})", no_answer_hint(port))]
     NoAnswer {
         /// The address.
         port: String,
@@ -126,6 +126,16 @@ impl From<RobotError> for DeviceError {
     }
 }
 
+/// What to check when a robot does not answer: the cable of a serial port,
+/// the server of a TCP address.
+fn no_answer_hint(port: &str) -> &'static str {
+    if port.starts_with("tcp://") {
+        "is the robot's server running, and does it forward to the robot?"
+    } else {
+        "is the robot on and the cable in?"
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -150,6 +160,18 @@ mod tests {
             matches!(&e, DeviceError::PanTilt(m) if m == "the tilt axis hit its limit"),
             "{e}"
         );
+        // A robot behind a TCP server has no cable to check.
+        let tcp = RobotError::NoAnswer {
+            port: "tcp://10.0.0.2:8101".into(),
+            tried: "9600 baud".into(),
+        };
+        assert!(tcp.to_string().contains("server"), "{tcp}");
+        assert!(!tcp.to_string().contains("cable"), "{tcp}");
+        let serial = RobotError::NoAnswer {
+            port: "/dev/ttyS0".into(),
+            tried: "9600 and 115200 baud".into(),
+        };
+        assert!(serial.to_string().contains("cable"), "{serial}");
         let e = DeviceError::from(RobotError::NoDevice {
             port: "/dev/ttyS9".into(),
         });

@@ -699,5 +699,8 @@ mod tests {
         let off = wrap_pi(biased - 0.5).to_degrees();
         assert!((off - 20.0).abs() <= 1.01, "{off} off");
         assert_eq!(driver_compass(CompassFault::Absent.into(), 0.5), None);
+        // North reads 0, not -0 (which prints as "-0").
+        let north = driver_compass(CompassFaults::none(), 0.0).expect("a compass reads");
+        assert!(north == 0.0 && north.is_sign_positive(), "{north}");
     }
 }
