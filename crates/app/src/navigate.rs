@@ -773,6 +773,18 @@ pub fn progress_line(e: &NavEvent) -> Option<String> {
         ),
         NavEvent::Reached { goal } => format!("reached {goal}"),
         NavEvent::Stopped { reason } => format!("stopped: {reason}"),
+        NavEvent::HeadingMode {
+            mode,
+            by_default,
+            compass_reads,
+        } => format!(
+            "heading: {mode}{}",
+            match (by_default, compass_reads) {
+                (true, true) => " (default: the compass reads)",
+                (true, false) => " (default: the compass gives no reading)",
+                (false, _) => "",
+            }
+        ),
         NavEvent::Heading {
             change,
             heading_deg,

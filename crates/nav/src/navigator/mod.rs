@@ -209,10 +209,11 @@ impl<'m> Navigator<'m> {
         observer: Option<Observer<'r>>,
         task: Task,
     ) -> Result<NavReport, NavFailure> {
+        let compass_reads = robot.compass.compass_heading().is_some();
         let mode = self
             .config
             .heading
-            .unwrap_or_else(|| HeadingMode::default_for(robot.compass.compass_heading().is_some()));
+            .unwrap_or_else(|| HeadingMode::default_for(compass_reads));
         let mut run = Run {
             heading: HeadingTracker::new(mode, self.config.heading_config),
             robot,
@@ -224,6 +225,11 @@ impl<'m> Navigator<'m> {
             rng: ChaCha8Rng::seed_from_u64(self.config.seed),
             started: Instant::now(),
         };
+        run.emit(NavEvent::HeadingMode {
+            mode,
+            by_default: self.config.heading.is_none(),
+            compass_reads,
+        });
         let result = match task {
             Task::Navigate => self.run(&mut run, goal).await,
             Task::Home => self.home_leg(&mut run, goal).await,

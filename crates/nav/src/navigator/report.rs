@@ -5,13 +5,22 @@ use cataglyph_homing::StepKind;
 use serde::Serialize;
 
 use super::HomingSignal;
-use crate::heading::HeadingSource;
+use crate::heading::{HeadingMode, HeadingSource};
 use crate::NavError;
 
 /// What the loop did, event by event (also emitted through `tracing`).
 #[derive(Debug, Clone, PartialEq, Serialize)]
 #[serde(tag = "event", rename_all = "snake_case")]
 pub enum NavEvent {
+    /// Where the run's heading comes from, said once at the start.
+    HeadingMode {
+        /// The mode.
+        mode: HeadingMode,
+        /// Whether it is the default (not asked for).
+        by_default: bool,
+        /// Whether the robot's compass gave a reading at the start.
+        compass_reads: bool,
+    },
     /// A global localisation.
     Localised {
         /// The best place.
