@@ -1,13 +1,16 @@
 //! A panorama from a pan-tilt sweep (the simulated PTU-46 and pinhole camera,
 //! stitched by the panorama crate) carries the bearings a panoramic camera
-//! sees: its features localise against signatures taken by the other camera.
+//! sees: its features localise against signatures taken by the other camera,
+//! and its strip (from the stitched cylinder) gives the image-difference
+//! compass the robot's heading against the other camera's strip.
 
 use std::sync::Arc;
 
 use cataglyph_core::angle::angular_difference;
 use cataglyph_core::Pinhole;
-use cataglyph_core::{PlaceId, Pose2, Signature};
+use cataglyph_core::{PlaceId, Pose2, Signature, Strip, StripSpec};
 use cataglyph_features::{DetectorKind, Extractor};
+use cataglyph_homing::strip_rotation;
 use cataglyph_localize::{PlaceRecognizer, RecognizerConfig};
 use cataglyph_nav::{PanoramaSource, PanoramicCamera, SweepSource};
 use cataglyph_render::{presets, Scene, TextureSearch};
@@ -26,6 +29,8 @@ fn a_sweep_localises_against_panoramic_signatures() {
     let rt = tokio::runtime::Runtime::new().unwrap();
     // Signatures from the panoramic camera at three places.
     let places = [(6.5, 3.0), (7.5, 3.0), (7.0, 4.0)];
+    let spec = StripSpec::default();
+    let mut strips: Vec<Strip> = Vec::new();
     let signatures: Vec<Signature> = places
         .iter()
         .enumerate()
@@ -34,8 +39,10 @@ fn a_sweep_localises_against_panoramic_signatures() {
             let config = PanoramaCameraConfig::default();
             let geometry = config.geometry().unwrap();
             let cam = SimPanoramaCamera::new(scene.clone(), truth, config).unwrap();
-            let mut source = PanoramicCamera::new(Box::new(cam), geometry, extractor);
+            let mut source =
+                PanoramicCamera::new(Box::new(cam), geometry, extractor).with_strip(Some(spec));
             let obs = rt.block_on(source.acquire(true)).unwrap();
+            strips.push(obs.strip.expect("a strip was asked for"));
             Signature::new(PlaceId(i as u32), format!("p{i}"), obs.features)
         })
         .collect();
@@ -71,7 +78,8 @@ fn a_sweep_localises_against_panoramic_signatures() {
         },
         pinhole,
         extractor,
-    );
+    )
+    .with_strip(Some(spec));
     let obs = rt.block_on(sweep.acquire(true)).unwrap();
     let loc = recognizer.localize(&obs.features).unwrap();
     let best = loc.best().unwrap();
@@ -86,6 +94,15 @@ fn a_sweep_localises_against_panoramic_signatures() {
     // The place's panorama faced 0, the robot 0.6 rad: the visual compass
     // says so (the sweep's bearings are in the robot's frame).
     assert!(angular_difference(best.heading, -heading).to_degrees() < 3.0);
+    // The image-difference compass over the stitched cylinder's strip
+    // against the panoramic camera's at the place: the robot's heading.
+    let r = strip_rotation(obs.strip.as_ref().expect("a sweep strip"), &strips[1]).unwrap();
+    println!(
+        "strip compass: {:.2} degrees (distinctness {:.2})",
+        r.rotation.to_degrees(),
+        r.distinctness
+    );
+    assert!(angular_difference(r.rotation, heading).to_degrees() < 3.0);
     // The robot is back at its heading after the sweep.
     assert!(angular_difference(robot.truth().heading, heading) < 0.05);
 }
