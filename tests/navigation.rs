@@ -186,13 +186,6 @@ fn simulate_with(
     (result, report, robot)
 }
 
-fn length(trajectory: &[Pose2]) -> f64 {
-    trajectory
-        .windows(2)
-        .map(|w| (w[1].x - w[0].x).hypot(w[1].y - w[0].y))
-        .sum()
-}
-
 /// Ten seeded pairs: start near a random place (within 0.15 m, any heading,
 /// where the robot can stand), goal at least four edges away.
 fn pairs(lab: &Lab, n: usize) -> Vec<(Pose2, PlaceId, PlaceId)> {
@@ -238,7 +231,6 @@ fn evaluate(lab: &Lab, signal: HomingSignal) -> usize {
 /// Ten seeded navigations in `lab` with `config` on a robot with `noise`
 /// (`label` names them in the output): the goals reached within 0.3 m.
 fn evaluate_with(lab: &Lab, label: &str, config: NavConfig, noise: &SimNoise) -> usize {
-    let signal = label;
     let mut reached = 0;
     let (mut ratios, mut legs, mut steps) = (Vec::new(), 0usize, 0u32);
     for (i, (start, from, goal)) in pairs(lab, 10).into_iter().enumerate() {
@@ -248,7 +240,7 @@ fn evaluate_with(lab: &Lab, label: &str, config: NavConfig, noise: &SimNoise) ->
         let end = robot.truth();
         let gp = g.pose.unwrap();
         let distance = (end.x - gp.x).hypot(end.y - gp.y);
-        let driven = length(&robot.trajectory());
+        let driven = Pose2::path_length(&robot.trajectory());
         let shortest = lab
             .session
             .places
@@ -262,7 +254,7 @@ fn evaluate_with(lab: &Lab, label: &str, config: NavConfig, noise: &SimNoise) ->
         legs += report.legs.len();
         steps += report.legs.iter().map(|l| l.steps).sum::<u32>();
         println!(
-            "{} {signal} run {i}: {} -> {} ({} edges): {} at {distance:.3} m from the goal, driven {driven:.2} m / shortest {shortest:.2} m, {} legs, {} steps{}",
+            "{} {label} run {i}: {} -> {} ({} edges): {} at {distance:.3} m from the goal, driven {driven:.2} m / shortest {shortest:.2} m, {} legs, {} steps{}",
             lab.world.name,
             lab.session.places.place(from).unwrap().name,
             g.name,
@@ -275,7 +267,7 @@ fn evaluate_with(lab: &Lab, label: &str, config: NavConfig, noise: &SimNoise) ->
     }
     ratios.sort_by(f64::total_cmp);
     println!(
-        "{} {signal}: {reached}/10 within 0.3 m; path length ratio (driven / shortest path of the graph) median {:.2}, max {:.2}; {:.1} steps per leg",
+        "{} {label}: {reached}/10 within 0.3 m; path length ratio (driven / shortest path of the graph) median {:.2}, max {:.2}; {:.1} steps per leg",
         lab.world.name,
         ratios[ratios.len() / 2],
         ratios[ratios.len() - 1],
@@ -448,7 +440,7 @@ fn a_compass_that_stops_reading_is_bridged_then_stops_the_robot() {
         "{e}"
     );
     assert!(robot.is_stopped());
-    assert_eq!(length(&robot.trajectory()), 0.0);
+    assert_eq!(Pose2::path_length(&robot.trajectory()), 0.0);
     // Most readings dropped: odometry carries the heading between them.
     let (result, report, robot) =
         simulate_with(&lab, start, goal, robot_mode, faulty("dropout:0.7:3"), 0);
@@ -548,7 +540,11 @@ fn a_blind_robot_stops_without_driving() {
         failure.error
     );
     assert!(robot.is_stopped() && robot.stops() >= 1);
-    assert_eq!(length(&robot.trajectory()), 0.0, "it drove blind");
+    assert_eq!(
+        Pose2::path_length(&robot.trajectory()),
+        0.0,
+        "it drove blind"
+    );
     assert!(!failure.report.reached && failure.report.failure.is_some());
 }
 

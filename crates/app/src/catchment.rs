@@ -162,13 +162,7 @@ fn starts_around(
             let a = offset + TAU * f64::from(k) / f64::from(options.per_ring);
             let heading = rng.gen_range(-std::f64::consts::PI..std::f64::consts::PI);
             let pose = Pose2::new(place.x + r * a.cos(), place.y + r * a.sin(), heading);
-            let eye =
-                nalgebra::Vector3::new(pose.x, pose.y, session.camera.camera_height.unwrap_or(1.0));
-            let job = Job {
-                start: Some(pose),
-                ..Job::new(PlaceId(0))
-            };
-            if scene.check_eye(&eye).is_ok() && session.sim_robot(world, &job).is_ok() {
+            if session.can_stand(world, scene, pose) {
                 out.push(pose);
             }
         }
@@ -230,11 +224,7 @@ fn home_once(
         }
     };
     let end = robot.truth();
-    let trajectory = robot.trajectory();
-    let driven: f64 = trajectory
-        .windows(2)
-        .map(|w| (w[1].x - w[0].x).hypot(w[1].y - w[0].y))
-        .sum();
+    let driven = Pose2::path_length(&robot.trajectory());
     let distance = start.distance_to(&pose);
     let returned = end.distance_to(&pose) <= options.returned_within;
     Ok(CatchmentStart {

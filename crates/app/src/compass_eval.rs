@@ -22,8 +22,7 @@ use std::sync::Arc;
 use anyhow::{bail, Context, Result};
 use cataglyph_core::angle::wrap_pi;
 use cataglyph_core::Pose2;
-use cataglyph_homing::strip_rotation;
-use cataglyph_nav::heading::{map_fix, visual_fix, HeadingConfig, VisualFix};
+use cataglyph_nav::heading::{map_fix, strip_compass, visual_fix, HeadingConfig, VisualFix};
 use cataglyph_nav::{HeadingMode, HeadingTracker, PanoramaSource};
 use cataglyph_render::world::Lighting;
 use cataglyph_render::{Scene, World};
@@ -175,7 +174,6 @@ fn query_poses(
         |(a, b, c, d), p| (a.min(p.x), b.max(p.x), c.min(p.y), d.max(p.y)),
     );
     let mut rng = ChaCha8Rng::seed_from_u64(options.seed);
-    let height = session.camera.camera_height.unwrap_or(1.0);
     let mut out = Vec::with_capacity(options.queries);
     let mut tries = 0usize;
     while out.len() < options.queries {
@@ -188,12 +186,7 @@ fn query_poses(
             rng.gen_range(y0..=y1),
             rng.gen_range(-std::f64::consts::PI..std::f64::consts::PI),
         );
-        let eye = nalgebra::Vector3::new(pose.x, pose.y, height);
-        // The robot's body must fit there too.
-        let free = scene.check_eye(&eye).is_ok()
-            && cataglyph_sim::SimRobot::new(world, pose, cataglyph_sim::SimRobotConfig::default())
-                .is_ok();
-        if free {
+        if session.can_stand(world, scene, pose) {
             out.push(pose);
         }
     }
@@ -207,11 +200,8 @@ fn strip_alone(session: &Session, strip: &cataglyph_core::Strip) -> Option<f64> 
         .places
         .places()
         .iter()
-        .filter_map(|p| {
-            let r = strip_rotation(strip, p.strip.as_ref()?).ok()?;
-            Some((r.difference, wrap_pi(p.compass + r.rotation)))
-        })
-        .min_by(|a, b| a.0.total_cmp(&b.0))
+        .filter_map(|p| strip_compass(p, strip))
+        .min_by(|a, b| a.0.difference.total_cmp(&b.0.difference))
         .map(|(_, h)| h)
 }
 

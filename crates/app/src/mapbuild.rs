@@ -22,7 +22,7 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 
 use anyhow::{bail, Context, Result};
 use cataglyph_core::dataset::{Dataset, DatasetEntry, DatasetInfo, ENTRIES_FILE, INFO_FILE};
-use cataglyph_core::{Feature, Pose2, Signature, Strip, StripSpec};
+use cataglyph_core::{Feature, Pose2, Signature, Strip, StripSampler, StripSpec};
 use cataglyph_features::{load_gray, DetectorKind, Extractor, RegionOrientation, Selection};
 use cataglyph_localize::vocabulary::{VocabularyConfig, FORMAT};
 use cataglyph_localize::{Duplicates, PlaceRecognizer, RecognizerConfig};
@@ -323,6 +323,9 @@ fn fill(
     let geometry = &ds.info.geometry;
     let done = AtomicUsize::new(0);
     let total = ds.entries.len();
+    // One sampler for every panorama: they share the data set's geometry.
+    let sampler = StripSampler::new(geometry, StripSpec::default(), 0.0)
+        .context("the strips of the data set's geometry")?;
     let views: Vec<(Vec<Feature>, Strip)> = with_threads(options.threads, || {
         (0..ds.entries.len())
             .into_par_iter()
@@ -332,7 +335,8 @@ fn fill(
                 let features = extractor
                     .features(&img, geometry)
                     .with_context(|| path.display().to_string())?;
-                let strip = Strip::of_image(&img, geometry, StripSpec::default())
+                let strip = sampler
+                    .strip(&img)
                     .with_context(|| path.display().to_string())?;
                 progress(done.fetch_add(1, Ordering::Relaxed) + 1, total);
                 Ok((features, strip))

@@ -355,6 +355,15 @@ impl Session {
         )
     }
 
+    /// Whether the simulated robot can stand at `pose` in `world` (its body
+    /// clear of walls and boxes) with the map's camera inside `scene`: a
+    /// start or a query the simulation can take.
+    pub fn can_stand(&self, world: &World, scene: &Scene, pose: Pose2) -> bool {
+        let eye = nalgebra::Vector3::new(pose.x, pose.y, self.camera.camera_height.unwrap_or(1.0));
+        scene.check_eye(&eye).is_ok()
+            && SimRobot::new(world, pose, SimRobotConfig::default()).is_ok()
+    }
+
     /// The simulated robot of `job` in `world`.
     pub fn sim_robot(&self, world: &World, job: &Job) -> Result<SimRobot> {
         let mut config = SimRobotConfig {

@@ -25,6 +25,12 @@ impl Pose2 {
         }
     }
 
+    /// The length of the path through `poses` in order, metres (a driven
+    /// trajectory's).
+    pub fn path_length(poses: &[Pose2]) -> f64 {
+        poses.windows(2).map(|w| w[0].distance_to(&w[1])).sum()
+    }
+
     /// The position as a vector.
     pub fn position(&self) -> Vector2<f64> {
         Vector2::new(self.x, self.y)

@@ -26,7 +26,7 @@
 
 use cataglyph_core::angle::wrap_pi;
 use cataglyph_core::{Pose2, Strip};
-use cataglyph_homing::strip_rotation;
+use cataglyph_homing::{strip_rotation, StripRotation};
 use cataglyph_localize::Hypothesis;
 use serde::Serialize;
 
@@ -136,12 +136,21 @@ pub fn map_fix(place: &NavPlace, verified: &Hypothesis) -> f64 {
     wrap_pi(place.compass - verified.heading)
 }
 
-/// The heading of a view from the image-difference compass of its strip
-/// against `place`'s; `None` when the place has no strip, the strips do not
-/// compare, or the minimum is less distinct than `min_distinctness`.
-pub fn strip_fix(place: &NavPlace, strip: &Strip, min_distinctness: f64) -> Option<f64> {
+/// The image-difference compass of a view's strip against `place`'s: the
+/// rotation found and the view's heading it gives (the rotation plus the
+/// place's heading); `None` when the place has no strip or the strips do
+/// not compare.
+pub fn strip_compass(place: &NavPlace, strip: &Strip) -> Option<(StripRotation, f64)> {
     let r = strip_rotation(strip, place.strip.as_ref()?).ok()?;
-    (r.distinctness >= min_distinctness).then(|| wrap_pi(place.compass + r.rotation))
+    Some((r, wrap_pi(place.compass + r.rotation)))
+}
+
+/// The heading of a view from [`strip_compass`] against `place`; `None` also
+/// when the minimum is less distinct than `min_distinctness`.
+pub fn strip_fix(place: &NavPlace, strip: &Strip, min_distinctness: f64) -> Option<f64> {
+    strip_compass(place, strip)
+        .filter(|(r, _)| r.distinctness >= min_distinctness)
+        .map(|(_, h)| h)
 }
 
 /// The visual fix of a view against `place`: the verified geometry's when
