@@ -2,9 +2,9 @@
 //! and its pan-tilt unit.
 
 use std::io::Write;
-use std::time::Duration;
 
 use anyhow::{bail, Context, Result};
+use cataglyph_nav::motion::{drive as drive_by, turn_in_place, DriveConfig, DriveOutcome};
 use cataglyph_robot::faults::FaultConfig;
 use cataglyph_robot::sim_link::{spawn_pty, spawn_tcp};
 use cataglyph_robot::sim_pioneer::{PioneerSim, PioneerSimConfig};
@@ -25,7 +25,10 @@ pub enum RobotCommand {
         #[arg(long)]
         json: bool,
     },
-    /// A short scripted motion: forward a distance, then turn in place.
+    /// A short scripted motion: forward a distance, then turn in place once at
+    /// rest. The stop is planned from the robot's deceleration (its
+    /// configuration packet), so the robot comes to rest where it was asked,
+    /// not past it; the turn is HEAD in steps, checked to end within a degree.
     ///
     /// Example: cataglyph robot drive --port tcp://127.0.0.1:8101 --forward 1 --turn 90
     #[command(allow_negative_numbers = true)]
@@ -75,6 +78,10 @@ pub struct SimArgs {
     /// The pan-tilt unit on this TCP port.
     #[arg(long)]
     ptu_tcp: Option<u16>,
+    /// A pan-tilt unit on the robot's auxiliary serial port, answering
+    /// through P2OS (TTY2, GETAUX), as a PTU-46 cabled to the robot does.
+    #[arg(long)]
+    ptu_aux: bool,
     /// The robot's subclass (p2at, p2at8, p2at8+).
     #[arg(long, default_value = "p2at")]
     subclass: String,
@@ -193,34 +200,21 @@ async fn drive(port: &str, forward: f64, turn: f64, speed: f64, json: bool) -> R
     print_state(&robot, &last, json)
 }
 
+/// The motion of `robot drive`: the navigation loop's own drive and turn.
 async fn script(robot: &P2osRobot, forward: f64, turn: f64, speed: f64) -> Result<()> {
-    let start = robot.next_state().await?.pose;
+    let cfg = DriveConfig {
+        speed,
+        ..DriveConfig::default()
+    };
+    // A state of this moment to start from.
+    robot.next_state().await?;
     if forward != 0.0 {
-        robot.set_velocity(speed.copysign(forward), 0.0).await?;
-        // Allow twice the time the distance needs, plus acceleration.
-        let within = Duration::from_secs_f64(forward.abs() / speed * 2.0 + 5.0);
-        let deadline = tokio::time::Instant::now() + within;
-        loop {
-            let s = tokio::time::timeout_at(deadline, robot.next_state())
-                .await
-                .context("the robot did not cover the distance in time")??;
-            if s.stalled.0 || s.stalled.1 {
-                bail!("a wheel stalled");
-            }
-            if start.distance_to(&s.pose) >= forward.abs() {
-                break;
-            }
+        if let DriveOutcome::Blocked(d) = drive_by(robot, forward, &cfg).await? {
+            bail!("blocked after {d:.3} m: a wheel stalled or a bumper touched");
         }
-        robot.stop().await?;
-        let deadline = tokio::time::Instant::now() + Duration::from_secs(10);
-        while tokio::time::timeout_at(deadline, robot.next_state())
-            .await
-            .context("the robot did not stop in time")??
-            .moving
-        {}
     }
     if turn != 0.0 {
-        robot.turn_by(turn.to_radians()).await?;
+        turn_in_place(robot, turn.to_radians(), &cfg).await?;
     }
     Ok(())
 }
@@ -232,6 +226,7 @@ async fn sim(args: SimArgs) -> Result<()> {
     let cfg = PioneerSimConfig {
         subclass: args.subclass.clone(),
         baud: args.baud,
+        aux_ptu: args.ptu_aux.then(PtuSimConfig::default),
         ..PioneerSimConfig::default()
     };
     let robot = || {
@@ -282,6 +277,9 @@ async fn sim(args: SimArgs) -> Result<()> {
     }
     out.flush()?;
     drop(out);
+    if args.ptu_aux {
+        eprintln!("a PTU-46 answers on each robot's AUX port");
+    }
     eprintln!("simulators running; Ctrl-C ends them");
     tokio::signal::ctrl_c().await?;
     Ok(())

@@ -124,13 +124,7 @@ impl Lab {
     }
 }
 
-fn runtime() -> tokio::runtime::Runtime {
-    tokio::runtime::Builder::new_multi_thread()
-        .worker_threads(2)
-        .enable_all()
-        .build()
-        .unwrap()
-}
+use common::runtime;
 
 /// The loop with `config` on the simulated robot and a camera.
 fn navigate(
@@ -198,16 +192,7 @@ fn pairs(lab: &Lab, n: usize) -> Vec<(Pose2, PlaceId, PlaceId)> {
         if lab.hops(a.id, b.id) < 4 {
             continue;
         }
-        let p = a.pose.unwrap();
-        let (r, t) = (
-            rng.gen_range(0.0..0.15),
-            rng.gen_range(0.0..std::f64::consts::TAU),
-        );
-        let start = Pose2::new(
-            p.x + r * t.cos(),
-            p.y + r * t.sin(),
-            rng.gen_range(-std::f64::consts::PI..std::f64::consts::PI),
-        );
+        let start = common::start_near(&mut rng, a.pose.unwrap());
         // A start where the robot cannot stand (in a box, against a wall) is
         // drawn again.
         if SimRobot::new(&lab.world, start, SimRobotConfig::default()).is_err() {

@@ -119,6 +119,20 @@ pub enum BlindFrame {
         /// Channels.
         channels: u8,
     },
+    /// A frame of another size than the panoramas of the camera's geometry.
+    #[error("frame {sequence} is {width}x{height}; the camera's panoramas are {expected_width}x{expected_height}")]
+    Size {
+        /// The frame's sequence number.
+        sequence: u64,
+        /// Width, pixels.
+        width: u32,
+        /// Height, pixels.
+        height: u32,
+        /// The geometry's width.
+        expected_width: u32,
+        /// The geometry's height.
+        expected_height: u32,
+    },
     /// Every pixel within [`crate::source::BLANK_CONTRAST`] grey levels.
     #[error("frame {sequence} is blank (every pixel between {lo} and {hi})")]
     Blank {
@@ -207,8 +221,8 @@ pub enum ConfigProblem {
         "heading: the odometry distance and the gate must be positive, the bias gain within (0, 1]"
     )]
     Heading,
-    /// A drive of a negative or infinite distance.
-    #[error("a drive of {0} m: a distance is finite and not negative")]
+    /// A drive of a distance that is not a number of metres.
+    #[error("a drive of {0} m: a distance is a finite number of metres")]
     Distance(f64),
     /// A sweep that took no view.
     #[error("the sweep took no view")]

@@ -21,7 +21,8 @@ pub mod traits;
 pub use compass::{CompassFault, CompassFaultState, CompassFaults};
 pub use error::{DeviceError, DeviceResult};
 pub use traits::{
-    BaseState, BoxFuture, Camera, Compass, Frame, LinkState, MobileBase, PanTilt, PanTiltLimits,
+    BaseState, BoxFuture, Camera, Compass, Frame, LinkState, MobileBase, MotionLimits, PanTilt,
+    PanTiltLimits,
 };
 
 /// The examples of the crate's README, run as doctests.

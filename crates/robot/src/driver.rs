@@ -2,7 +2,6 @@
 //! writes commands, keeps the robot alive, notices a lost link and stops the
 //! robot on the way out.
 
-use std::f64::consts::PI;
 use std::io::Write;
 use std::sync::{Arc, Mutex};
 use std::time::Duration;
@@ -13,6 +12,7 @@ use tokio::sync::{broadcast, mpsc, oneshot};
 use tokio::task::JoinHandle;
 use tokio::time::{Instant, MissedTickBehavior};
 
+use crate::aux_port::{seraux_bytes, AuxInbox, SERAUX_ID};
 use crate::codec::{DecoderStats, Packet, StreamDecoder};
 use crate::commands::Command;
 use crate::error::{Result, RobotError};
@@ -20,6 +20,7 @@ use crate::handshake::{connect, write_command, Connected, P2osConfig};
 use crate::identity::{RobotConfig, RobotIdentity, CONFIG_ID};
 use crate::sip::{Odometry, RobotParams, Sip, FLAG_ESTOP, FLAG_MOTORS};
 use crate::transport::{Endpoint, Link};
+use cataglyph_robot_api::MotionLimits;
 use cataglyph_robot_api::{
     BaseState, BoxFuture, Compass, DeviceError, DeviceResult, LinkState, MobileBase,
 };
@@ -31,6 +32,18 @@ const PLAUSIBLE_SLACK_S: f64 = 0.2;
 /// After this many SIPs refused in a row the odometry starts afresh from the
 /// robot's counters (the robot really is where it says, e.g. after SETO).
 const REANCHOR_AFTER: u32 = 3;
+/// How long `connect` waits for the configuration packet, which tells the
+/// robot's deceleration and SIP period.
+const CONFIG_AT_CONNECT: Duration = Duration::from_secs(1);
+/// Bytes on a serial line between a SIP leaving the robot and the commands
+/// that answer it arriving there (a SIP with a few sonar readings, VEL and
+/// RVEL): the latency a stop is planned with.
+const LATENCY_BYTES: f64 = 64.0;
+/// Bits a byte takes on the line (8N1).
+const BITS_PER_BYTE: f64 = 10.0;
+/// The SIP cycles, milliseconds, taken from a configuration packet; others
+/// are left for the default.
+const SIP_CYCLE_MS: std::ops::RangeInclusive<u8> = 20..=250;
 
 enum Request {
     /// Sends one command; what the keep-alive re-sends stays as it is.
@@ -52,6 +65,11 @@ struct Shared {
     params: RobotParams,
     inner: Mutex<Tracked>,
     updates: broadcast::Sender<BaseState>,
+    /// How the robot brakes and reports, from its configuration packet and
+    /// the SETA commands sent; the latency from the serial rate.
+    limits: Mutex<MotionLimits>,
+    /// Bytes from the auxiliary serial port (SERAUX packets).
+    aux: AuxInbox,
 }
 
 struct Tracked {
@@ -72,6 +90,28 @@ impl Shared {
 
     fn link(&self) -> LinkState {
         self.inner.lock().unwrap().state.link.clone()
+    }
+
+    /// Takes the acceleration, deceleration and SIP period the robot
+    /// reports, where they are values a robot can have: a ramp within its
+    /// TransAccelTop, a SIP cycle of [`SIP_CYCLE_MS`].
+    fn take_config(&self, c: &RobotConfig) {
+        let mut l = self.limits.lock().unwrap();
+        if let Some(w) = c.working {
+            let top = c.trans_accel_top;
+            let si = |mm: u16, was: f64| {
+                if mm > 0 && mm <= top {
+                    f64::from(mm) / 1000.0
+                } else {
+                    was
+                }
+            };
+            l.accel = si(w.trans_accel, l.accel);
+            l.decel = si(w.trans_decel, l.decel);
+        }
+        if SIP_CYCLE_MS.contains(&c.sip_cycle_ms) {
+            l.state_period = Duration::from_millis(u64::from(c.sip_cycle_ms));
+        }
     }
 
     /// Takes a SIP into the state unless it is physically impossible.
@@ -167,7 +207,15 @@ impl P2osRobot {
         let endpoint = Endpoint::parse(address)?;
         let c = connect(&endpoint, &config).await?;
         let (updates, _) = broadcast::channel(64);
+        let latency = c.baud.map_or(Duration::ZERO, |b| {
+            Duration::from_secs_f64(LATENCY_BYTES * BITS_PER_BYTE / f64::from(b))
+        });
         let shared = Arc::new(Shared {
+            limits: Mutex::new(MotionLimits {
+                latency,
+                ..MotionLimits::P2AT
+            }),
+            aux: AuxInbox::new(),
             params: c.params,
             inner: Mutex::new(Tracked {
                 state: BaseState::initial(),
@@ -187,6 +235,12 @@ impl P2osRobot {
             config,
         };
         robot.start(c);
+        if let Err(e) = robot.config_within(CONFIG_AT_CONNECT).await {
+            tracing::warn!(
+                "{}: {e}; stops are planned with the P2AT's default deceleration",
+                robot.endpoint
+            );
+        }
         Ok(robot)
     }
 
@@ -230,6 +284,16 @@ impl P2osRobot {
         self.shared.params
     }
 
+    /// Where the robot is connected.
+    pub fn endpoint(&self) -> &Endpoint {
+        &self.endpoint
+    }
+
+    /// The bytes from the auxiliary serial port not read yet.
+    pub(crate) fn aux_inbox(&self) -> &AuxInbox {
+        &self.shared.aux
+    }
+
     /// The serial rate found by the handshake (`None` over TCP).
     pub fn baud(&self) -> Option<u32> {
         self.baud
@@ -266,6 +330,18 @@ impl P2osRobot {
         c.to_packet()?.encode()?;
         if matches!(c, Command::SetO) {
             self.shared.inner.lock().unwrap().odometry.reset();
+        }
+        if let Command::SetA(a) = c {
+            if a != 0 {
+                // What was asked, until the configuration packet says what
+                // the robot made of it (it keeps within its TransAccelTop).
+                let mut l = self.shared.limits.lock().unwrap();
+                let slot = if a > 0 { &mut l.accel } else { &mut l.decel };
+                *slot = f64::from(a.unsigned_abs()) / 1000.0;
+                drop(l);
+                self.request(Request::Send(c))?;
+                return self.request(Request::Send(Command::Config));
+            }
         }
         let stops = matches!(
             c,
@@ -309,11 +385,20 @@ impl P2osRobot {
 
     /// Asks for the configuration packet.
     pub async fn config(&self) -> Result<RobotConfig> {
+        self.config_within(Duration::from_secs(2)).await
+    }
+
+    async fn config_within(&self, within: Duration) -> Result<RobotConfig> {
         let (tx, rx) = oneshot::channel();
         self.request(Request::Config(tx))?;
-        tokio::time::timeout(Duration::from_secs(2), rx)
+        tokio::time::timeout(within, rx)
             .await
-            .map_err(|_| RobotError::Timeout("no configuration packet in 2 s".into()))?
+            .map_err(|_| {
+                RobotError::Timeout(format!(
+                    "no configuration packet in {:.1} s",
+                    within.as_secs_f64()
+                ))
+            })?
             .map_err(|_| RobotError::LinkLost("the link task has ended".into()))
     }
 
@@ -364,28 +449,10 @@ impl P2osRobot {
     pub fn subscribe(&self) -> broadcast::Receiver<BaseState> {
         self.shared.updates.subscribe()
     }
-
-    async fn wait_turn(&self, target: f64, within: Duration) -> Result<()> {
-        let mut rx = self.subscribe();
-        let deadline = Instant::now() + within;
-        let tolerance = 1.5f64.to_radians();
-        let mut settled = 0;
-        loop {
-            let s = recv_state(&mut rx, deadline).await?;
-            let close = wrap_pi(s.pose.heading - target).abs() < tolerance;
-            settled = if close && s.rot_velocity.abs() < 0.02 {
-                settled + 1
-            } else {
-                0
-            };
-            if settled >= 2 {
-                return Ok(());
-            }
-        }
-    }
 }
 
-async fn recv_state(
+/// The next state from `rx`, by `deadline`; a link that is down is an error.
+pub(crate) async fn recv_state(
     rx: &mut broadcast::Receiver<BaseState>,
     deadline: Instant,
 ) -> Result<BaseState> {
@@ -450,18 +517,7 @@ impl MobileBase for P2osRobot {
             if !delta.is_finite() {
                 return Err(DeviceError::OutOfRange(format!("turn of {delta} rad")));
             }
-            // HEAD turns the short way: steps of at most 120 degrees keep the direction.
-            let steps = (delta.abs() / (2.0 * PI / 3.0)).ceil().max(1.0);
-            let step = delta / steps;
-            for _ in 0..steps as usize {
-                let target = wrap_pi(self.state().pose.heading + step);
-                let deg = target.to_degrees().round().rem_euclid(360.0) as i32;
-                self.send(Command::Head(deg))?;
-                // Allow a slow turn (30 deg/s) and its acceleration.
-                let within = Duration::from_secs_f64(step.abs().to_degrees() / 30.0 + 3.0);
-                self.wait_turn(f64::from(deg).to_radians(), within).await?;
-            }
-            Ok(())
+            Ok(crate::turn::turn_by(self, delta).await?)
         })
     }
 
@@ -478,6 +534,15 @@ impl MobileBase for P2osRobot {
             let mut rx = self.subscribe();
             Ok(recv_state(&mut rx, Instant::now() + self.config.link_timeout * 2).await?)
         })
+    }
+
+    /// The acceleration, deceleration and SIP period of the robot's
+    /// configuration packet (TransAccel, TransDecel, SipCycle; the P2AT's
+    /// defaults until it has answered, and what a SETA asked until it
+    /// answers again), and the time the bytes of a SIP and its answer take
+    /// at the serial rate (none over TCP).
+    fn motion_limits(&self) -> MotionLimits {
+        *self.shared.limits.lock().unwrap()
     }
 }
 
@@ -595,11 +660,16 @@ impl Incoming {
         if p.id == CONFIG_ID {
             match RobotConfig::parse(&p) {
                 Ok(c) => {
+                    self.shared.take_config(&c);
                     for w in self.config_waiters.drain(..) {
                         let _ = w.send(c.clone());
                     }
                 }
                 Err(e) => tracing::warn!("bad configuration packet: {e}"),
+            }
+        } else if p.id == SERAUX_ID {
+            if let Ok(bytes) = seraux_bytes(&p) {
+                self.shared.aux.push(bytes);
             }
         } else if let Ok(sip) = Sip::parse(&p) {
             self.last_sip = Instant::now();

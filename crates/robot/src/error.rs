@@ -80,6 +80,14 @@ pub enum RobotError {
     /// No answer in time.
     #[error("timed out: {0}")]
     Timeout(String),
+    /// The pan-tilt unit said nothing to its start-up commands.
+    #[error("{port}: no answer from the pan-tilt unit to its start-up ({hint})")]
+    PtuSilent {
+        /// The port, or the robot's AUX port.
+        port: String,
+        /// What to check.
+        hint: &'static str,
+    },
     /// The pan-tilt unit answered with an error.
     #[error("pan-tilt unit: {0}")]
     Ptu(String),
@@ -119,6 +127,7 @@ impl From<RobotError> for DeviceError {
             | RobotError::Busy { .. }
             | RobotError::Open { .. }
             | RobotError::NoAnswer { .. }
+            | RobotError::PtuSilent { .. }
             | RobotError::NotPioneer { .. }
             | RobotError::Handshake { .. }
             | RobotError::UnknownRobot { .. }) => DeviceError::LinkLost(e.to_string()),

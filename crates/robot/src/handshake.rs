@@ -62,6 +62,12 @@ pub(crate) struct Connected {
 
 /// How many times a robot still open may be closed and synced again.
 const MAX_RESTARTS: u32 = 3;
+/// Bytes on a link just opened are stale once none has come for this long
+/// (a robot still open sends a SIP every 100 ms: one may be dropped, and the
+/// handshake meets the next).
+const STALE_QUIET: Duration = Duration::from_millis(20);
+/// The longest the stale bytes are read for.
+const STALE_AT_MOST: Duration = Duration::from_millis(500);
 
 pub(crate) async fn write_command(link: &mut Link, c: &Command) -> Result<()> {
     let bytes = c.to_packet()?.encode()?;
@@ -139,6 +145,22 @@ async fn drain(link: &mut Link, dec: &mut StreamDecoder) -> Result<()> {
     }
     dec.clear();
     Ok(())
+}
+
+/// Drops the bytes already waiting on a link just opened: what a robot sent
+/// to a client before (a pseudo-terminal or a serial port keeps it) would
+/// read as answers to this handshake. They count as bytes seen.
+async fn discard_stale(link: &mut Link, seen: &mut u64) -> Result<()> {
+    let end = Instant::now() + STALE_AT_MOST;
+    let mut buf = [0u8; 256];
+    loop {
+        let quiet = (Instant::now() + STALE_QUIET).min(end);
+        match timeout_at(quiet, link.read(&mut buf)).await {
+            Ok(Ok(n)) if n > 0 => *seen += n as u64,
+            Ok(Err(e)) => return Err(e.into()),
+            _ => return Ok(()),
+        }
+    }
 }
 
 /// One SYNC step: send `id`, wait for its answer, `tries` times.
@@ -236,6 +258,7 @@ pub(crate) async fn connect(endpoint: &Endpoint, cfg: &P2osConfig) -> Result<Con
         cfg.sync_tries * 2
     };
     let mut seen = 0u64;
+    discard_stale(&mut link, &mut seen).await?;
     let mut dec = StreamDecoder::new();
     for baud in &rates {
         if let Some(b) = baud {

@@ -62,9 +62,10 @@ impl RobotIdentity {
     }
 }
 
-/// The leading fields of the configuration packet (ID 0x20, the answer to
-/// CONFIG), in the order the robot sends them; later firmware-dependent fields
-/// are ignored.
+/// The configuration packet (ID 0x20, the answer to CONFIG): its leading
+/// fields in the order the robot sends them, then the working settings where
+/// the firmware sends them; the firmware-dependent fields after those are
+/// ignored.
 #[derive(Debug, Clone, PartialEq, Eq, serde::Serialize)]
 pub struct RobotConfig {
     /// Robot type, `Pioneer`.
@@ -105,6 +106,98 @@ pub struct RobotConfig {
     pub rev_count: u16,
     /// Watchdog time, milliseconds.
     pub watchdog_ms: u16,
+    /// The working settings that follow (P2OS 1.M and later, AROS, ARCOS);
+    /// `None` for firmware that ends the packet before them.
+    pub working: Option<WorkingConfig>,
+}
+
+/// The block of the configuration packet after the watchdog: the robot's
+/// settings as they are now (FLASH defaults, or what SETV, SETA, SETRA and
+/// the like made them), in the order the robot sends them.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+pub struct WorkingConfig {
+    /// Whether the alternative motor packet is on.
+    pub normal_mpacs: u8,
+    /// Largest PWM before a stall.
+    pub stall_val: u16,
+    /// Time after a stall before the motors drive again, milliseconds.
+    pub stall_count: u16,
+    /// Joystick translational speed, mm/s.
+    pub joy_vel: u16,
+    /// Joystick rotational speed, deg/s.
+    pub joy_rot_vel: u16,
+    /// Largest rotational speed now, deg/s.
+    pub rot_vel_max: u16,
+    /// Largest translational speed now, mm/s.
+    pub trans_vel_max: u16,
+    /// Rotational acceleration, deg/s^2.
+    pub rot_accel: u16,
+    /// Rotational deceleration, deg/s^2.
+    pub rot_decel: u16,
+    /// Rotation's proportional gain.
+    pub rot_kp: u16,
+    /// Rotation's derivative gain.
+    pub rot_kv: u16,
+    /// Rotation's integral gain.
+    pub rot_ki: u16,
+    /// Translational acceleration, mm/s^2.
+    pub trans_accel: u16,
+    /// Translational deceleration, mm/s^2.
+    pub trans_decel: u16,
+    /// Translation's proportional gain.
+    pub trans_kp: u16,
+    /// Translation's derivative gain.
+    pub trans_kv: u16,
+    /// Translation's integral gain.
+    pub trans_ki: u16,
+}
+
+impl WorkingConfig {
+    /// Bytes of the block on the wire: one byte, then sixteen 16-bit values.
+    const LEN: usize = 1 + 16 * 2;
+
+    fn words(&self) -> [u16; 16] {
+        [
+            self.stall_val,
+            self.stall_count,
+            self.joy_vel,
+            self.joy_rot_vel,
+            self.rot_vel_max,
+            self.trans_vel_max,
+            self.rot_accel,
+            self.rot_decel,
+            self.rot_kp,
+            self.rot_kv,
+            self.rot_ki,
+            self.trans_accel,
+            self.trans_decel,
+            self.trans_kp,
+            self.trans_kv,
+            self.trans_ki,
+        ]
+    }
+
+    fn read(r: &mut Reader<'_>) -> Result<WorkingConfig, CodecError> {
+        Ok(WorkingConfig {
+            normal_mpacs: r.u8()?,
+            stall_val: r.u16()?,
+            stall_count: r.u16()?,
+            joy_vel: r.u16()?,
+            joy_rot_vel: r.u16()?,
+            rot_vel_max: r.u16()?,
+            trans_vel_max: r.u16()?,
+            rot_accel: r.u16()?,
+            rot_decel: r.u16()?,
+            rot_kp: r.u16()?,
+            rot_kv: r.u16()?,
+            rot_ki: r.u16()?,
+            trans_accel: r.u16()?,
+            trans_decel: r.u16()?,
+            trans_kp: r.u16()?,
+            trans_kv: r.u16()?,
+            trans_ki: r.u16()?,
+        })
+    }
 }
 
 struct Reader<'a>(&'a [u8]);
@@ -154,6 +247,11 @@ impl RobotConfig {
             low_battery: r.u16()?,
             rev_count: r.u16()?,
             watchdog_ms: r.u16()?,
+            working: if r.0.len() >= WorkingConfig::LEN {
+                Some(WorkingConfig::read(&mut r)?)
+            } else {
+                None
+            },
         })
     }
 
@@ -184,6 +282,12 @@ impl RobotConfig {
         d.push(self.rear_sonar);
         for v in [self.low_battery, self.rev_count, self.watchdog_ms] {
             d.extend_from_slice(&v.to_le_bytes());
+        }
+        if let Some(w) = &self.working {
+            d.push(w.normal_mpacs);
+            for v in w.words() {
+                d.extend_from_slice(&v.to_le_bytes());
+            }
         }
         Packet::new(CONFIG_ID, d)
     }
@@ -224,11 +328,44 @@ mod tests {
             low_battery: 110,
             rev_count: 16570,
             watchdog_ms: 2000,
+            working: None,
         };
         let p = cfg.to_packet();
         assert_eq!(RobotConfig::parse(&p).unwrap(), cfg);
         let mut short = p.clone();
         short.data.truncate(short.data.len() - 1);
         assert!(RobotConfig::parse(&short).is_err());
+        // The working settings, where the firmware sends them; what follows
+        // them (later firmware) is ignored.
+        let working = WorkingConfig {
+            normal_mpacs: 0,
+            stall_val: 200,
+            stall_count: 100,
+            joy_vel: 300,
+            joy_rot_vel: 50,
+            rot_vel_max: 100,
+            trans_vel_max: 750,
+            rot_accel: 100,
+            rot_decel: 90,
+            rot_kp: 40,
+            rot_kv: 20,
+            rot_ki: 0,
+            trans_accel: 300,
+            trans_decel: 600,
+            trans_kp: 40,
+            trans_kv: 30,
+            trans_ki: 0,
+        };
+        let cfg = RobotConfig {
+            working: Some(working),
+            ..cfg
+        };
+        let mut p = cfg.to_packet();
+        assert_eq!(RobotConfig::parse(&p).unwrap(), cfg);
+        p.data.extend_from_slice(&[4, 0, 1, 2]);
+        assert_eq!(RobotConfig::parse(&p).unwrap().working, Some(working));
+        // A block cut short is no block.
+        p.data.truncate(p.data.len() - 4 - 1);
+        assert_eq!(RobotConfig::parse(&p).unwrap().working, None);
     }
 }

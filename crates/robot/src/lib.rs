@@ -7,12 +7,14 @@
 //! navigation loop sees the hardware; their own errors ([`RobotError`]) map
 //! onto its [`DeviceError`]. The protocol code ([`codec`], [`sip`],
 //! [`commands`]) is pure and builds without OpenCV; the camera module needs
-//! the `camera` feature.
+//! the `camera` feature. A PTU-46 on the robot's auxiliary serial port speaks
+//! through the P2OS link ([`aux_port`], [`Ptu46::over_aux`]).
 //!
 //! Units: metres and radians inside, counter-clockwise angles; millimetres,
 //! degrees and the robot's own units only on the wire.
 #![deny(missing_docs)]
 
+pub mod aux_port;
 #[cfg(feature = "camera")]
 pub mod camera;
 pub mod codec;
@@ -31,6 +33,8 @@ pub mod ptu;
 #[allow(unsafe_code)]
 pub mod pty;
 #[cfg(feature = "simulators")]
+mod sim_aux;
+#[cfg(feature = "simulators")]
 pub mod sim_link;
 #[cfg(feature = "simulators")]
 pub mod sim_pioneer;
@@ -39,7 +43,9 @@ pub mod sim_ptu;
 pub mod sip;
 #[allow(unsafe_code)]
 pub mod transport;
+mod turn;
 
+pub use aux_port::AuxLine;
 pub use cataglyph_robot_api::{
     BaseState, BoxFuture, Camera, Compass, DeviceError, Frame, LinkState, MobileBase, PanTilt,
     PanTiltLimits,

@@ -1,14 +1,18 @@
-//! The PTU-46 driver: the ASCII protocol on a serial port (or a TCP simulator),
-//! with the unit's resolution and limits queried at start and a timeout on
-//! every reply.
+//! The PTU-46 driver: the ASCII protocol on a serial port (or a TCP
+//! simulator), or through the robot's auxiliary serial port
+//! ([`crate::aux_port`]), with the unit's resolution and limits queried at
+//! start and a timeout on every reply.
 
+use std::sync::Arc;
 use std::time::Duration;
 
 use tokio::io::{AsyncReadExt, AsyncWriteExt};
 use tokio::time::{timeout_at, Instant};
 
+use crate::aux_port::AuxLine;
 use crate::error::{Result, RobotError};
 use crate::transport::{Endpoint, Link};
+use crate::P2osRobot;
 use cataglyph_robot_api::{BoxFuture, DeviceResult, PanTilt, PanTiltLimits};
 
 /// The unit's serial rate.
@@ -64,13 +68,89 @@ impl AxisInfo {
     }
 }
 
+/// The unit's byte line: a port of its own, or the robot's AUX port.
+enum Line {
+    Port(Link),
+    Aux(AuxLine),
+}
+
+impl Line {
+    async fn write(&mut self, bytes: &[u8]) -> Result<()> {
+        match self {
+            Line::Port(l) => {
+                l.write_all(bytes).await?;
+                l.flush().await?;
+                Ok(())
+            }
+            Line::Aux(a) => a.write(bytes),
+        }
+    }
+
+    /// Cancel-safe, as a reply's deadline needs.
+    async fn read(&mut self, buf: &mut [u8]) -> Result<usize> {
+        match self {
+            Line::Port(l) => Ok(l.read(buf).await?),
+            Line::Aux(a) => a.read(buf).await,
+        }
+    }
+
+    /// Drops what the unit sent so far.
+    async fn drain(&mut self) -> Result<()> {
+        match self {
+            Line::Port(l) => {
+                let mut tmp = [0u8; 256];
+                while let Ok(r) =
+                    tokio::time::timeout(Duration::from_millis(50), l.read(&mut tmp)).await
+                {
+                    if r? == 0 {
+                        break;
+                    }
+                }
+                Ok(())
+            }
+            Line::Aux(a) => a.flush_input(),
+        }
+    }
+
+    /// Where the unit is, and what to check when it does not answer.
+    fn describe(&self) -> (String, &'static str) {
+        match self {
+            Line::Port(l) => (
+                l.endpoint().to_string(),
+                if l.is_serial() {
+                    "is it powered and the cable in, at 9600 baud?"
+                } else {
+                    "is the unit's server running?"
+                },
+            ),
+            Line::Aux(a) => (
+                a.name(),
+                "is it on the robot's AUX port, powered, and at the port's rate?",
+            ),
+        }
+    }
+}
+
 /// A PTU-46 pan-tilt unit.
 pub struct Ptu46 {
-    link: Link,
+    line: Line,
     cfg: PtuConfig,
     buf: Vec<u8>,
     pan: AxisInfo,
     tilt: AxisInfo,
+}
+
+/// The next reply line (`*` or `!`) in `buf`, taken out with what came
+/// before it; lines that are no reply (echoes, noise) are dropped.
+fn next_reply(buf: &mut Vec<u8>) -> Option<Result<String>> {
+    while let Some(end) = buf.iter().position(|b| *b == b'\r' || *b == b'\n') {
+        let line: Vec<u8> = buf.drain(..=end).collect();
+        let text = String::from_utf8_lossy(&line);
+        if let Some(r) = parse_reply(text.trim()) {
+            return Some(r);
+        }
+    }
+    None
 }
 
 /// A reply: `*` with what followed it.
@@ -107,6 +187,18 @@ impl Ptu46 {
     pub async fn connect(address: &str, cfg: PtuConfig) -> Result<Ptu46> {
         let endpoint = Endpoint::parse(address)?;
         let link = Link::open(&endpoint, PTU_BAUD).await?;
+        Ptu46::start(Line::Port(link), cfg).await
+    }
+
+    /// The unit on the auxiliary serial port of a connected robot, its bytes
+    /// carried by P2OS (TTY2 out, GETAUX and SERAUX in), with the same
+    /// start-up as [`Ptu46::connect`]. The port's rate is the robot's (its
+    /// configuration's AuxBaud): the unit's 9600 baud is the P2OS default.
+    pub async fn over_aux(robot: Arc<P2osRobot>, cfg: PtuConfig) -> Result<Ptu46> {
+        Ptu46::start(Line::Aux(AuxLine::new(robot)), cfg).await
+    }
+
+    async fn start(line: Line, cfg: PtuConfig) -> Result<Ptu46> {
         let blank = AxisInfo {
             deg_per_position: 0.0,
             min: 0,
@@ -114,7 +206,7 @@ impl Ptu46 {
             speed: 0,
         };
         let mut ptu = Ptu46 {
-            link,
+            line,
             cfg,
             buf: Vec::new(),
             pan: blank,
@@ -122,15 +214,16 @@ impl Ptu46 {
         };
         // A space ends whatever half command the unit holds; its answer, if
         // any, is dropped.
-        ptu.write(" ").await?;
+        ptu.line.write(b" ").await?;
         tokio::time::sleep(Duration::from_millis(100)).await;
-        ptu.drain().await?;
+        ptu.line.drain().await?;
+        ptu.buf.clear();
         for c in ["FT", "ED", "CI", "I"] {
             ptu.command(c).await.map_err(|e| match e {
-                RobotError::Timeout(_) => RobotError::NoAnswer {
-                    port: endpoint.to_string(),
-                    tried: format!("{PTU_BAUD} baud (PTU start-up)"),
-                },
+                RobotError::Timeout(_) => {
+                    let (port, hint) = ptu.line.describe();
+                    RobotError::PtuSilent { port, hint }
+                }
                 e => e,
             })?;
         }
@@ -169,35 +262,12 @@ impl Ptu46 {
         self.tilt
     }
 
-    async fn write(&mut self, s: &str) -> Result<()> {
-        self.link.write_all(s.as_bytes()).await?;
-        self.link.flush().await?;
-        Ok(())
-    }
-
-    async fn drain(&mut self) -> Result<()> {
-        let mut tmp = [0u8; 256];
-        while let Ok(r) =
-            tokio::time::timeout(Duration::from_millis(50), self.link.read(&mut tmp)).await
-        {
-            if r? == 0 {
-                break;
-            }
-        }
-        self.buf.clear();
-        Ok(())
-    }
-
     /// The next reply line (`*` or `!`), waiting until `deadline`.
     async fn reply(&mut self, deadline: Instant, what: &str) -> Result<String> {
         let mut tmp = [0u8; 256];
         loop {
-            while let Some(end) = self.buf.iter().position(|b| *b == b'\r' || *b == b'\n') {
-                let line: Vec<u8> = self.buf.drain(..=end).collect();
-                let text = String::from_utf8_lossy(&line);
-                if let Some(r) = parse_reply(text.trim()) {
-                    return r;
-                }
+            if let Some(r) = next_reply(&mut self.buf) {
+                return r;
             }
             if self.buf.len() > MAX_LINE {
                 self.buf.clear();
@@ -205,7 +275,7 @@ impl Ptu46 {
                     "{what}: garbage on the line, not a PTU answer"
                 )));
             }
-            let n = timeout_at(deadline, self.link.read(&mut tmp))
+            let n = timeout_at(deadline, self.line.read(&mut tmp))
                 .await
                 .map_err(|_| {
                     RobotError::Timeout(format!("no answer from the pan-tilt unit to {what}"))
@@ -236,7 +306,7 @@ impl Ptu46 {
                 "not a PTU command: {cmd:?}"
             )));
         }
-        self.write(&format!("{cmd} ")).await?;
+        self.line.write(format!("{cmd} ").as_bytes()).await?;
         self.reply(Instant::now() + within, cmd).await
     }
 
@@ -338,6 +408,39 @@ mod tests {
         );
         assert!(number_of("* lots", "PP").is_err());
         assert!(number_of("* NaN", "PP").is_err());
+    }
+
+    #[test]
+    fn reply_lines_are_found_among_echoes_and_noise() {
+        let mut buf = b"FT *\r\n\r\nhello\r* 12\r\n!P".to_vec();
+        assert_eq!(next_reply(&mut buf).unwrap().unwrap(), "");
+        assert_eq!(next_reply(&mut buf).unwrap().unwrap(), "12");
+        assert!(next_reply(&mut buf).is_none(), "no end of line yet");
+        buf.extend_from_slice(b"\r\n");
+        assert!(matches!(
+            next_reply(&mut buf),
+            Some(Err(RobotError::PtuLimit("pan")))
+        ));
+    }
+
+    proptest::proptest! {
+        /// Whatever bytes arrive (from a serial port or in SERAUX packets),
+        /// reading replies out of them never panics and never keeps a line
+        /// that has ended.
+        #[test]
+        fn any_bytes_read_as_replies_or_nothing(chunks in proptest::collection::vec(
+            proptest::collection::vec(proptest::prelude::any::<u8>(), 0..64), 0..8)) {
+            let mut buf = Vec::new();
+            for c in chunks {
+                buf.extend_from_slice(&c);
+                while let Some(r) = next_reply(&mut buf) {
+                    if let Ok(text) = r {
+                        let _ = number_of(&text, "PP");
+                    }
+                }
+                proptest::prop_assert!(!buf.iter().any(|b| *b == b'\r' || *b == b'\n'));
+            }
+        }
     }
 
     #[test]

@@ -1,7 +1,9 @@
 //! A simulated Pioneer 2AT that speaks P2OS: connection state, the handshake,
-//! SIPs, unicycle motion with acceleration limits, a compass (with the seeded
-//! faults of [`CompassFaults`]), the watchdog, ENABLE/STOP/ESTOP and the
-//! simulator-only commands.
+//! SIPs, unicycle motion with the firmware's acceleration limits (the P2AT's
+//! defaults, set by SETA and SETRA, reported in the configuration packet), a
+//! compass (with the seeded faults of [`CompassFaults`]), the watchdog,
+//! ENABLE/STOP/ESTOP, the auxiliary serial port (TTY2, GETAUX, SERAUX) with
+//! a PTU-46 on it if asked, and the simulator-only commands.
 //!
 //! Pure: time is a `Duration` since the simulation started, given by the caller,
 //! so tests step it; [`crate::sim_link`] runs it on a pseudo-terminal or TCP.
@@ -15,8 +17,10 @@ use cataglyph_robot_api::compass::{CompassFaultState, CompassFaults};
 
 use crate::codec::{Packet, StreamDecoder};
 use crate::commands::{Command, SYNC0, SYNC1, SYNC2};
-use crate::identity::{RobotConfig, RobotIdentity};
+use crate::identity::{RobotConfig, RobotIdentity, WorkingConfig};
+use crate::sim_aux::AuxPort;
 use crate::sim_link::{Device, Outgoing};
+use crate::sim_ptu::{PtuSim, PtuSimConfig};
 use crate::sip::{
     baud_of_code, heading_units, position_units, RobotParams, Sip, FLAG_ESTOP, FLAG_MOTORS,
     FLAG_SONAR_MASK,
@@ -36,6 +40,43 @@ const SONAR_PER_SIP: u8 = 4;
 /// (units of 2 degrees), and [`Sip::compass_deg`] takes anything from 180 as
 /// none; 255 is the byte of a robot without a compass.
 pub const NO_COMPASS: u8 = 255;
+/// The most a SETA may set, mm/s^2 (the P2AT's TransAccelTop).
+pub const TRANS_ACCEL_TOP: u16 = 2000;
+/// The most a SETRA may set, deg/s^2 (the P2AT's RotAccelTop).
+pub const ROT_ACCEL_TOP: u16 = 300;
+
+/// The robot's acceleration settings in the firmware's units: what SETA
+/// (translation, mm/s^2; negative for the deceleration) and SETRA (rotation,
+/// deg/s^2; negative for the deceleration) set and the configuration packet
+/// reports (TransAccel, TransDecel, RotAccel, RotDecel).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Accelerations {
+    /// Translational acceleration, mm/s^2.
+    pub trans_accel: u16,
+    /// Translational deceleration, mm/s^2.
+    pub trans_decel: u16,
+    /// Rotational acceleration, deg/s^2.
+    pub rot_accel: u16,
+    /// Rotational deceleration, deg/s^2.
+    pub rot_decel: u16,
+}
+
+impl Accelerations {
+    /// The Pioneer 2AT's FLASH defaults: 300 mm/s^2 and 100 deg/s^2, both
+    /// ways.
+    pub const P2AT: Accelerations = Accelerations {
+        trans_accel: 300,
+        trans_decel: 300,
+        rot_accel: 100,
+        rot_decel: 100,
+    };
+}
+
+impl Default for Accelerations {
+    fn default() -> Self {
+        Accelerations::P2AT
+    }
+}
 
 /// How the simulated robot is set up.
 #[derive(Debug, Clone)]
@@ -57,6 +98,12 @@ pub struct PioneerSimConfig {
     /// The compass's faults (none: it reads the true heading, to its 2 degree
     /// steps); an absent or dropped reading sends [`NO_COMPASS`].
     pub compass: CompassFaults,
+    /// The acceleration settings it starts with (each within its top, and
+    /// not zero).
+    pub accel: Accelerations,
+    /// A PTU-46 on the auxiliary serial port, answering what TTY2 sends it
+    /// through GETAUX; `None`: nothing is plugged in there.
+    pub aux_ptu: Option<PtuSimConfig>,
 }
 
 impl Default for PioneerSimConfig {
@@ -70,6 +117,8 @@ impl Default for PioneerSimConfig {
             battery_volts: 13.0,
             start: Pose2::new(0.0, 0.0, 0.0),
             compass: CompassFaults::none(),
+            accel: Accelerations::P2AT,
+            aux_ptu: None,
         }
     }
 }
@@ -112,10 +161,8 @@ pub struct PioneerSim {
     target_v: f64,
     rotation: Rotation,
     max_v: f64,
-    accel: f64,
-    decel: f64,
     max_w: f64,
-    rot_accel: f64,
+    accel: Accelerations,
     motors: bool,
     estop: bool,
     sonar: bool,
@@ -130,6 +177,7 @@ pub struct PioneerSim {
     exit: bool,
     /// Where the compass faults' dropout streams stand.
     compass_faults: CompassFaultState,
+    aux: AuxPort,
 }
 
 /// The SIP's compass byte of a heading (radians counter-clockwise from the
@@ -147,13 +195,46 @@ fn approach(x: f64, target: f64, step: f64) -> f64 {
     }
 }
 
+/// The rate at which a speed `x` goes to `target`: `up` when it speeds up in
+/// the same direction, `down` when it slows down or reverses.
+fn ramp_rate(x: f64, target: f64, up: f64, down: f64) -> f64 {
+    if target.abs() > x.abs() && target * x >= 0.0 {
+        up
+    } else {
+        down
+    }
+}
+
+/// SETA or SETRA: a positive value sets the acceleration, a negative one
+/// the deceleration, each within `top`.
+fn set_ramp(accel: &mut u16, decel: &mut u16, value: i32, top: u16) {
+    let v = u16::try_from(value.unsigned_abs())
+        .unwrap_or(u16::MAX)
+        .min(top);
+    if value > 0 {
+        *accel = v;
+    } else {
+        *decel = v;
+    }
+}
+
 impl PioneerSim {
     /// A robot at its start pose, idle; `None` for a subclass without known
-    /// factors or compass faults that do not validate
-    /// ([`CompassFaults::validate`]).
+    /// factors, compass faults that do not validate
+    /// ([`CompassFaults::validate`]) or an acceleration of zero or above its
+    /// top.
     pub fn new(cfg: PioneerSimConfig) -> Option<PioneerSim> {
         let params = RobotParams::for_subclass(&cfg.subclass)?;
         cfg.compass.validate().ok()?;
+        let a = cfg.accel;
+        let fits = |v: u16, top: u16| (1..=top).contains(&v);
+        if !(fits(a.trans_accel, TRANS_ACCEL_TOP)
+            && fits(a.trans_decel, TRANS_ACCEL_TOP)
+            && fits(a.rot_accel, ROT_ACCEL_TOP)
+            && fits(a.rot_decel, ROT_ACCEL_TOP))
+        {
+            return None;
+        }
         Some(PioneerSim {
             params,
             conn: Connection::Idle,
@@ -167,10 +248,8 @@ impl PioneerSim {
             target_v: 0.0,
             rotation: Rotation::Velocity(0.0),
             max_v: params.top_vel_mm_s / 1000.0,
-            accel: 0.3,
-            decel: 0.3,
             max_w: 100f64.to_radians(),
-            rot_accel: 100f64.to_radians(),
+            accel: a,
             motors: false,
             estop: false,
             sonar: false,
@@ -184,8 +263,22 @@ impl PioneerSim {
             decoder: StreamDecoder::new(),
             exit: false,
             compass_faults: CompassFaultState::new(),
+            aux: AuxPort::new(cfg.aux_ptu.clone().map(PtuSim::new)),
             cfg,
         })
+    }
+
+    /// The PTU-46 on the auxiliary port, if one is plugged in, as of the last
+    /// time the simulation ran (at every packet and every SIP period; call
+    /// [`PioneerSim::advance`] with the present time first for the state of
+    /// this moment).
+    pub fn aux_ptu(&self) -> Option<&PtuSim> {
+        self.aux.device()
+    }
+
+    /// The acceleration settings in force.
+    pub fn accelerations(&self) -> Accelerations {
+        self.accel
     }
 
     /// Where the robot really is in the world.
@@ -233,8 +326,15 @@ impl PioneerSim {
         self.decoder.stats()
     }
 
-    /// Runs the physics up to `now`.
+    /// Runs the physics, and the device on the auxiliary port, up to `now`.
     pub fn advance(&mut self, now: Duration) {
+        self.run_to(now);
+    }
+
+    /// [`PioneerSim::advance`]; when the device on the auxiliary port wants
+    /// to run next.
+    fn run_to(&mut self, now: Duration) -> Option<Duration> {
+        let aux_wake = self.aux.advance(now);
         while self.now < now {
             let mut dt = (now - self.now).min(STEP);
             let deadline = self.last_command + self.cfg.watchdog;
@@ -261,17 +361,19 @@ impl PioneerSim {
                 self.rest_since = None;
             }
         }
+        aux_wake
     }
 
     fn step(&mut self, dt: f64) {
         let emergency = self.estop || self.watchdog_tripped || !self.motors;
+        let mm = |v: u16| f64::from(v) / 1000.0;
+        let deg = |v: u16| f64::from(v).to_radians();
+        let a = self.accel;
         let target_v = if emergency { 0.0 } else { self.target_v };
         let rate = if emergency {
             EMERGENCY_DECEL
-        } else if target_v.abs() > self.v.abs() && target_v * self.v >= 0.0 {
-            self.accel
         } else {
-            self.decel
+            ramp_rate(self.v, target_v, mm(a.trans_accel), mm(a.trans_decel))
         };
         self.v = approach(self.v, target_v, rate * dt);
         let target_w = if emergency {
@@ -282,7 +384,7 @@ impl PioneerSim {
                 Rotation::Heading(h) => {
                     let err = wrap_pi(h - self.odometry().heading);
                     // The fastest turn that can still stop on the target.
-                    let w = (2.0 * self.rot_accel * err.abs()).sqrt().min(self.max_w);
+                    let w = (2.0 * deg(a.rot_decel) * err.abs()).sqrt().min(self.max_w);
                     if err.abs() < 0.002 {
                         0.0
                     } else {
@@ -294,7 +396,7 @@ impl PioneerSim {
         let rot_rate = if emergency {
             EMERGENCY_ROT_DECEL
         } else {
-            self.rot_accel
+            ramp_rate(self.w, target_w, deg(a.rot_accel), deg(a.rot_decel))
         };
         self.w = approach(self.w, target_w, rot_rate * dt);
         let mid = self.truth.heading + self.w * dt / 2.0;
@@ -325,8 +427,8 @@ impl PioneerSim {
             four_motors: true,
             rot_vel_top: self.params.top_rot_vel_deg_s as u16,
             trans_vel_top: self.params.top_vel_mm_s as u16,
-            rot_accel_top: 300,
-            trans_accel_top: 2000,
+            rot_accel_top: ROT_ACCEL_TOP,
+            trans_accel_top: TRANS_ACCEL_TOP,
             pwm_max: 1000,
             name: self.cfg.name.clone(),
             sip_cycle_ms: self.cfg.sip_period.as_millis().min(255) as u8,
@@ -338,6 +440,25 @@ impl PioneerSim {
             low_battery: 110,
             rev_count: 16570,
             watchdog_ms: self.cfg.watchdog.as_millis().min(65535) as u16,
+            working: Some(WorkingConfig {
+                normal_mpacs: 0,
+                stall_val: 200,
+                stall_count: 100,
+                joy_vel: 300,
+                joy_rot_vel: 50,
+                rot_vel_max: self.max_w.to_degrees().round() as u16,
+                trans_vel_max: (self.max_v * 1000.0).round() as u16,
+                rot_accel: self.accel.rot_accel,
+                rot_decel: self.accel.rot_decel,
+                rot_kp: 40,
+                rot_kv: 20,
+                rot_ki: 0,
+                trans_accel: self.accel.trans_accel,
+                trans_decel: self.accel.trans_decel,
+                trans_kp: 40,
+                trans_kv: 30,
+                trans_ki: 0,
+            }),
         }
     }
 
@@ -353,7 +474,7 @@ impl PioneerSim {
         use Connection::*;
         let echo = |id| vec![Packet::new(id, Vec::new())];
         match (self.conn, p.id) {
-            (Open, _) => self.command(p),
+            (Open, _) => self.command(p, now),
             (_, SYNC0) => {
                 self.conn = Synced0;
                 echo(SYNC0)
@@ -379,7 +500,7 @@ impl PioneerSim {
         }
     }
 
-    fn command(&mut self, p: &Packet) -> Vec<Packet> {
+    fn command(&mut self, p: &Packet, now: Duration) -> Vec<Packet> {
         let c = match Command::from_packet(p) {
             Ok(c) => c,
             Err(e) => {
@@ -406,8 +527,10 @@ impl PioneerSim {
                     self.rotation = Rotation::Velocity(0.0);
                 }
             }
-            Command::SetA(a) if a > 0 => self.accel = mm(a),
-            Command::SetA(a) if a < 0 => self.decel = mm(-a),
+            Command::SetA(a) if a != 0 => {
+                let r = &mut self.accel;
+                set_ramp(&mut r.trans_accel, &mut r.trans_decel, a, TRANS_ACCEL_TOP);
+            }
             Command::SetV(v) => self.max_v = mm(v).clamp(0.0, self.params.top_vel_mm_s / 1000.0),
             Command::SetO => self.odo_origin = self.truth,
             Command::SetRv(v) => {
@@ -415,7 +538,18 @@ impl PioneerSim {
                     .to_radians()
                     .clamp(0.0, self.params.top_rot_vel_deg_s.to_radians())
             }
-            Command::SetRa(a) if a > 0 => self.rot_accel = f64::from(a).to_radians(),
+            Command::SetRa(a) if a != 0 => {
+                let r = &mut self.accel;
+                set_ramp(&mut r.rot_accel, &mut r.rot_decel, a, ROT_ACCEL_TOP);
+            }
+            Command::Tty2(bytes) => {
+                self.aux.send(&bytes, now);
+                return self.aux.answer().into_iter().collect();
+            }
+            Command::GetAux(n) => {
+                self.aux.ask(n);
+                return self.aux.answer().into_iter().collect();
+            }
             Command::Sonar(on) => self.sonar = on,
             Command::Config => return vec![self.config_packet().to_packet()],
             Command::HostBaud(code) => {
@@ -473,7 +607,7 @@ impl PioneerSim {
                     _ => self.refused += 1,
                 }
             }
-            // Motion with the motors off, MOVE, the auxiliary port: not simulated.
+            // Motion with the motors off, MOVE: not simulated.
             _ => self.refused += 1,
         }
         Vec::new()
@@ -549,10 +683,13 @@ impl Device for PioneerSim {
     }
 
     fn poll(&mut self, now: Duration) -> (Vec<Outgoing>, Option<Duration>) {
-        self.advance(now);
+        let aux_wake = self.run_to(now);
         let mut out = Vec::new();
         if self.conn != Connection::Open {
             return (out, Some(now + self.cfg.sip_period));
+        }
+        if let Some(p) = self.aux.answer() {
+            out.extend(p.encode().ok().map(Outgoing::reply));
         }
         if now >= self.next_sip {
             out.extend(self.sip().to_packet().encode().ok().map(Outgoing::sip));
@@ -561,7 +698,10 @@ impl Device for PioneerSim {
                 self.next_sip += self.cfg.sip_period;
             }
         }
-        (out, Some(self.next_sip))
+        (
+            out,
+            Some(aux_wake.map_or(self.next_sip, |w| w.min(self.next_sip))),
+        )
     }
 
     fn baud(&self) -> Option<u32> {
@@ -665,6 +805,159 @@ mod tests {
             ..PioneerSimConfig::default()
         })
         .is_none());
+    }
+
+    /// An open robot with its motors on, at time zero.
+    fn open_robot(cfg: PioneerSimConfig) -> PioneerSim {
+        let mut sim = PioneerSim::new(cfg).unwrap();
+        let t = Duration::ZERO;
+        for id in [SYNC0, SYNC1, SYNC2, SYNC1] {
+            sim.take_packet(&Packet::new(id, Vec::new()), t);
+        }
+        assert_eq!(sim.connection(), Connection::Open);
+        tell(&mut sim, Command::Enable(true), t);
+        sim
+    }
+
+    fn tell(sim: &mut PioneerSim, c: Command, at: Duration) -> Vec<Packet> {
+        sim.take_packet(&c.to_packet().unwrap(), at)
+    }
+
+    fn working(sim: &mut PioneerSim, at: Duration) -> WorkingConfig {
+        let answer = tell(sim, Command::Config, at);
+        RobotConfig::parse(&answer[0]).unwrap().working.unwrap()
+    }
+
+    #[test]
+    fn accelerations_are_the_p2at_defaults_set_by_seta_and_setra() {
+        let mut sim = open_robot(PioneerSimConfig::default());
+        let t = Duration::ZERO;
+        let w = working(&mut sim, t);
+        assert_eq!(
+            (w.trans_accel, w.trans_decel, w.rot_accel, w.rot_decel),
+            (300, 300, 100, 100)
+        );
+        assert_eq!((w.trans_vel_max, w.rot_vel_max), (1200, 100));
+        tell(&mut sim, Command::SetA(-600), t);
+        tell(&mut sim, Command::SetA(5000), t);
+        tell(&mut sim, Command::SetRa(-50), t);
+        tell(&mut sim, Command::SetRa(80), t);
+        let w = working(&mut sim, t);
+        assert_eq!(
+            (w.trans_accel, w.trans_decel, w.rot_accel, w.rot_decel),
+            (TRANS_ACCEL_TOP, 600, 80, 50),
+            "a setting above its top is the top"
+        );
+        assert_eq!(
+            sim.accelerations(),
+            Accelerations {
+                trans_accel: TRANS_ACCEL_TOP,
+                trans_decel: 600,
+                rot_accel: 80,
+                rot_decel: 50
+            }
+        );
+        // Settings of zero, or above the tops, do not make a robot.
+        for bad in [
+            Accelerations {
+                trans_decel: 0,
+                ..Accelerations::P2AT
+            },
+            Accelerations {
+                rot_accel: ROT_ACCEL_TOP + 1,
+                ..Accelerations::P2AT
+            },
+        ] {
+            assert!(PioneerSim::new(PioneerSimConfig {
+                accel: bad,
+                ..PioneerSimConfig::default()
+            })
+            .is_none());
+        }
+    }
+
+    /// Speeds up at TransAccel, brakes at TransDecel: from 0.3 m/s a STOP
+    /// takes v^2 / 2a more metres.
+    #[test]
+    fn a_stop_brakes_at_the_deceleration() {
+        for decel in [300u16, 600] {
+            let mut sim = open_robot(PioneerSimConfig {
+                accel: Accelerations {
+                    trans_decel: decel,
+                    ..Accelerations::P2AT
+                },
+                ..PioneerSimConfig::default()
+            });
+            tell(&mut sim, Command::Vel(300), Duration::ZERO);
+            // 1 s to reach 0.3 m/s at 0.3 m/s^2, then cruise.
+            let at = Duration::from_millis(1500);
+            tell(&mut sim, Command::Pulse, at);
+            assert!((sim.velocity().0 - 0.3).abs() < 1e-9);
+            let from = sim.truth().x;
+            tell(&mut sim, Command::Stop, at);
+            sim.advance(Duration::from_secs(4));
+            let braked = sim.truth().x - from;
+            let want = 0.09 / (2.0 * f64::from(decel) / 1000.0);
+            assert!(
+                (braked - want).abs() < 0.002,
+                "{decel}: {braked} for {want}"
+            );
+        }
+    }
+
+    #[test]
+    fn the_aux_port_carries_bytes_to_and_from_the_unit() {
+        let mut sim = open_robot(PioneerSimConfig {
+            aux_ptu: Some(PtuSimConfig::default()),
+            ..PioneerSimConfig::default()
+        });
+        let t = Duration::ZERO;
+        // Echo is on at power-up; GETAUX 0 forgets it.
+        assert!(tell(&mut sim, Command::Tty2(b" ".to_vec()), t).is_empty());
+        tell(&mut sim, Command::GetAux(0), t);
+        assert!(tell(&mut sim, Command::Tty2(b"ED FT PX ".to_vec()), t).is_empty());
+        // The words echoed (before echo goes off), then "*", "*" and "* 3090".
+        let want = b"ED FT PX *\r\n*\r\n* 3090\r\n";
+        let mut got = Vec::new();
+        let answer = tell(&mut sim, Command::GetAux(6), t);
+        got.extend_from_slice(seraux_bytes_of(&answer));
+        while got.len() < want.len() {
+            got.extend_from_slice(seraux_bytes_of(&tell(&mut sim, Command::GetAux(1), t)));
+        }
+        assert_eq!(got, want);
+        // Nothing more: a GETAUX waits for its bytes, and gets them when the
+        // unit answers later (the end of a move, for A).
+        assert!(tell(&mut sim, Command::GetAux(3), t).is_empty());
+        let first = tell(&mut sim, Command::Tty2(b"PP1000 A ".to_vec()), t);
+        assert_eq!(seraux_bytes_of(&first), b"*\r\n", "PP1000 answers at once");
+        tell(&mut sim, Command::GetAux(3), t);
+        let answers = |out: Vec<Outgoing>| -> Vec<Packet> {
+            out.into_iter()
+                .filter(|o| !o.is_sip)
+                .map(|o| Packet::decode(&o.bytes).unwrap())
+                .collect()
+        };
+        let (during, wake) = sim.poll(Duration::from_millis(500));
+        assert!(answers(during).is_empty(), "A waits for the move");
+        assert!(wake.unwrap() <= Duration::from_millis(600));
+        let pan = sim.aux_ptu().unwrap().pan_tilt().0.to_degrees();
+        assert!((pan - 500.0 * 185.1428 / 3600.0).abs() < 0.1, "{pan}");
+        let (done, _) = sim.poll(Duration::from_millis(1100));
+        assert_eq!(seraux_bytes_of(&answers(done)), b"*\r\n");
+        // No unit on the port: the bytes go nowhere and nothing comes back.
+        let mut bare = open_robot(PioneerSimConfig::default());
+        assert!(tell(&mut bare, Command::Tty2(b"PP ".to_vec()), t).is_empty());
+        assert!(tell(&mut bare, Command::GetAux(1), t).is_empty());
+        assert!(bare.poll(Duration::from_secs(1)).0.iter().all(|o| o.is_sip));
+        assert_eq!(
+            bare.commands().1,
+            0,
+            "TTY2 and GETAUX are commands it takes"
+        );
+    }
+
+    fn seraux_bytes_of(answer: &[Packet]) -> &[u8] {
+        crate::aux_port::seraux_bytes(&answer[0]).unwrap()
     }
 
     /// The driver over a pseudo-terminal: the state's compass once the SIPs

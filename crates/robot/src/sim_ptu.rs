@@ -141,6 +141,12 @@ impl PtuSim {
     pub fn position(&self) -> (f64, f64) {
         (self.pan.pos, self.tilt.pos)
     }
+    /// Pan and tilt, radians (pan counter-clockwise, tilt up), where a camera
+    /// on the unit points.
+    pub fn pan_tilt(&self) -> (f64, f64) {
+        let rad = (self.cfg.resolution_arcsec / 3600.0).to_radians();
+        (self.pan.pos * rad, self.tilt.pos * rad)
+    }
     /// Whether an axis is moving.
     pub fn moving(&self) -> bool {
         self.pan.moving() || self.tilt.moving()

@@ -10,7 +10,7 @@ use cataglyph_core::angle::wrap_pi;
 use cataglyph_robot::codec::{Packet, StreamDecoder};
 use cataglyph_robot::commands::Command;
 use cataglyph_robot::faults::FaultConfig;
-use cataglyph_robot::sim_pioneer::{Connection, PioneerSimConfig};
+use cataglyph_robot::sim_pioneer::{Accelerations, Connection, PioneerSimConfig};
 use cataglyph_robot::transport::{Endpoint, Link};
 use cataglyph_robot::DeviceError;
 use cataglyph_robot::{LinkState, MobileBase, P2osConfig};
@@ -379,5 +379,66 @@ async fn a_stop_stays_a_stop_whatever_the_keep_alive() {
             assert_eq!(v, 0.0, "round {round}: moving again at {v} m/s after STOP");
         }
     }
+    robot.shutdown().await.unwrap();
+}
+
+/// Every turn ends within a degree of what was asked (the simulator's truth),
+/// from a heading that is no whole degree (HEAD takes whole degrees),
+/// whatever the number of HEAD steps.
+#[tokio::test]
+async fn turns_end_within_a_degree_of_what_was_asked() {
+    let sim = pioneer_on(Wire::Pty, PioneerSimConfig::default(), 8).await;
+    let robot = connect(&sim).await;
+    // Off the whole degrees of the odometry: turn by rate for a while.
+    robot.set_velocity(0.0, 0.2).await.unwrap();
+    until(&robot, Duration::from_secs(5), |s| s.pose.heading > 0.2).await;
+    robot.stop().await.unwrap();
+    let s = until(&robot, Duration::from_secs(5), |s| s.rot_velocity == 0.0).await;
+    let frac = s.pose.heading.to_degrees().fract();
+    assert!(
+        frac > 0.05 && frac < 0.95,
+        "{} degrees",
+        s.pose.heading.to_degrees()
+    );
+    for deg in [90.0f64, -45.0, 180.0, -200.0, 3.0] {
+        let before = sim.with(|d| d.truth().heading);
+        robot.turn_by(deg.to_radians()).await.unwrap();
+        until_sim(&sim, Duration::from_secs(5), |d| d.rest_since().is_some()).await;
+        let turned = wrap_pi(sim.with(|d| d.truth().heading) - before);
+        let off = wrap_pi(turned - deg.to_radians()).to_degrees();
+        eprintln!("turn {deg}: {off:+.2} degrees off");
+        assert!(off.abs() <= 1.0, "turn {deg}: {off} degrees off");
+    }
+    robot.shutdown().await.unwrap();
+}
+
+/// The deceleration a stop is planned with is the one the robot's
+/// configuration packet reports, and what a SETA makes it (within the
+/// robot's top, as the next configuration packet says); the latency is the
+/// serial line's.
+#[tokio::test]
+async fn motion_limits_come_from_the_configuration_packet() {
+    let cfg = PioneerSimConfig {
+        accel: Accelerations {
+            trans_decel: 600,
+            ..Accelerations::P2AT
+        },
+        ..PioneerSimConfig::default()
+    };
+    let sim = pioneer_on(Wire::Pty, cfg, 9).await;
+    let robot = connect(&sim).await;
+    let l = robot.motion_limits();
+    assert_eq!((l.accel, l.decel), (0.3, 0.6));
+    assert_eq!(l.state_period, Duration::from_millis(100));
+    // 64 bytes at 9600 baud, 10 bits each.
+    assert!((l.latency.as_secs_f64() - 64.0 * 10.0 / 9600.0).abs() < 1e-9);
+    robot.send(Command::SetA(-450)).unwrap();
+    assert_eq!(robot.motion_limits().decel, 0.45);
+    robot.send(Command::SetA(-5000)).unwrap();
+    until(&robot, Duration::from_secs(3), |_| {
+        robot.motion_limits().decel == 2.0
+    })
+    .await;
+    assert_eq!(sim.with(|d| d.accelerations().trans_decel), 2000);
     robot.shutdown().await.unwrap();
 }

@@ -1,10 +1,13 @@
 //! The PTU-46 driver against the simulated unit, over a pseudo-terminal and TCP.
+mod common;
+
 use std::time::{Duration, Instant};
 
 use cataglyph_robot::faults::FaultConfig;
 use cataglyph_robot::sim_link::{spawn_pty, spawn_tcp, SimHandle};
 use cataglyph_robot::sim_ptu::{PtuSim, PtuSimConfig};
 use cataglyph_robot::{PanTilt, Ptu46, PtuConfig, RobotError};
+use common::limits_hold;
 
 async fn unit(tcp: bool) -> SimHandle<PtuSim> {
     let sim = PtuSim::new(PtuSimConfig::default());
@@ -61,27 +64,9 @@ async fn out_of_limit_requests_are_errors_not_hangs() {
     let mut ptu = Ptu46::connect(sim.address(), PtuConfig::default())
         .await
         .unwrap();
-    let t = Instant::now();
-    assert!(matches!(
-        ptu.goto_deg(170.0, 0.0).await,
-        Err(RobotError::OutOfRange(_))
-    ));
-    assert!(matches!(
-        ptu.goto_deg(0.0, -80.0).await,
-        Err(RobotError::OutOfRange(_))
-    ));
-    // The unit's own refusal, past the driver's check.
-    match ptu.command("PP99999").await {
-        Err(RobotError::Ptu(m)) => assert!(m.contains("Maximum"), "{m}"),
-        other => panic!("{other:?}"),
-    }
-    assert!(
-        ptu.command("PP 1").await.is_err(),
-        "no spaces inside a command"
-    );
-    assert!(t.elapsed() < Duration::from_secs(5));
-    // Still usable afterwards.
-    ptu.goto_deg(10.0, 0.0).await.unwrap();
+    tokio::time::timeout(Duration::from_secs(20), limits_hold(&mut ptu))
+        .await
+        .expect("errors, not a hang");
 }
 
 #[tokio::test]

@@ -8,7 +8,9 @@ use std::time::Duration;
 
 use cataglyph_core::Pose2;
 use cataglyph_robot_api::compass::CompassFaultState;
-use cataglyph_robot_api::{BaseState, BoxFuture, Compass, DeviceError, LinkState, MobileBase};
+use cataglyph_robot_api::{
+    BaseState, BoxFuture, Compass, DeviceError, LinkState, MobileBase, MotionLimits,
+};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rand_distr::StandardNormal;
@@ -500,6 +502,16 @@ impl MobileBase for SimRobot {
             s.tick(None);
             Ok(s.state.clone())
         })
+    }
+
+    fn motion_limits(&self) -> MotionLimits {
+        let c = self.config();
+        MotionLimits {
+            accel: c.accel,
+            decel: c.decel,
+            state_period: Duration::from_secs_f64(c.tick),
+            latency: Duration::ZERO,
+        }
     }
 }
 

@@ -6,7 +6,7 @@ use std::time::Duration;
 
 use cataglyph_robot::sim_link::{spawn_pty, spawn_tcp, SimHandle};
 use cataglyph_robot::sim_pioneer::{PioneerSim, PioneerSimConfig};
-use cataglyph_robot::{BaseState, MobileBase, P2osConfig, P2osRobot};
+use cataglyph_robot::{BaseState, MobileBase, P2osConfig, P2osRobot, Ptu46, RobotError};
 
 /// Which cable the test uses.
 #[derive(Debug, Clone, Copy)]
@@ -65,4 +65,27 @@ pub async fn until_sim(
         );
         tokio::time::sleep(Duration::from_millis(20)).await;
     }
+}
+
+/// A unit's limits hold, however its bytes travel: moves outside them are
+/// refused by the driver, the unit's own refusal (past the driver's check)
+/// comes back as an error, and the unit moves afterwards.
+pub async fn limits_hold(ptu: &mut Ptu46) {
+    assert!(matches!(
+        ptu.goto_deg(170.0, 0.0).await,
+        Err(RobotError::OutOfRange(_))
+    ));
+    assert!(matches!(
+        ptu.goto_deg(0.0, -80.0).await,
+        Err(RobotError::OutOfRange(_))
+    ));
+    match ptu.command("PP99999").await {
+        Err(RobotError::Ptu(m)) => assert!(m.contains("Maximum"), "{m}"),
+        other => panic!("{other:?}"),
+    }
+    assert!(
+        ptu.command("PP 1").await.is_err(),
+        "no spaces inside a command"
+    );
+    ptu.goto_deg(10.0, 5.0).await.unwrap();
 }
