@@ -7,7 +7,7 @@ use anyhow::{bail, Context, Result};
 use cataglyph_core::geometry::ImageGeometry;
 use cataglyph_panorama::features::{sweep_features, DetectorKind, Extractor};
 use cataglyph_panorama::mirror::unwrap;
-use cataglyph_panorama::{stitch, temp_name, Gray, GrayFiles, Pinhole, StitchOptions};
+use cataglyph_panorama::{stitch, temp_name, GainOptions, Gray, GrayFiles, Pinhole, StitchOptions};
 use clap::{Subcommand, ValueEnum};
 
 #[derive(Subcommand)]
@@ -41,6 +41,10 @@ pub enum PanoramaCommand {
         /// Register by correlation only (no features).
         #[arg(long)]
         correlation_only: bool,
+        /// Blend the views as taken, without evening out their gains first
+        /// (a camera whose gain changed between views shows vertical bands).
+        #[arg(long)]
+        no_gain_compensation: bool,
         /// Print the result as JSON on standard output.
         #[arg(long)]
         json: bool,
@@ -149,6 +153,7 @@ pub fn run(cmd: PanoramaCommand) -> Result<()> {
             features,
             detector,
             correlation_only,
+            no_gain_compensation,
             json,
         } => {
             check_out(&out)?;
@@ -164,6 +169,11 @@ pub fn run(cmd: PanoramaCommand) -> Result<()> {
             let pans: Option<Vec<f64>> = pans.map(|p| p.iter().map(|d| d.to_radians()).collect());
             let opts = StitchOptions {
                 use_features: !correlation_only,
+                gain: if no_gain_compensation {
+                    GainOptions::off()
+                } else {
+                    GainOptions::default()
+                },
                 ..StitchOptions::default()
             };
             eprintln!("stitching {} images", imgs.len());

@@ -2,10 +2,15 @@
 //! into a 360 degree panorama: this crate's stitcher beside OpenCV's own
 //! `Stitcher` (cylindrical warper) on the same images in the same run. Before
 //! timing, both are asked where they put each view (alignment): the worst pan
-//! error against the renderer's truth.
+//! error against the renderer's truth. Then the cost of gain compensation on
+//! the same views: estimating the gains alone, and the whole stitch with it
+//! and without.
 
 use cataglyph_core::Pose2;
-use cataglyph_panorama::{stitch, Gray, GrayFiles, Pinhole, StitchOptions};
+use cataglyph_panorama::cylinder::{warp, Warped};
+use cataglyph_panorama::gain::estimate_gains;
+use cataglyph_panorama::stitch::register_sequence;
+use cataglyph_panorama::{stitch, GainOptions, Gray, GrayFiles, Pinhole, StitchOptions};
 use cataglyph_render::{presets, Scene, Supersample, TextureSearch};
 use criterion::{criterion_group, criterion_main, Criterion};
 use opencv::core::{Mat, Vector};
@@ -160,5 +165,34 @@ fn bench(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, bench);
+/// Gain compensation's share of a stitch: the gains estimated from the views'
+/// cylinder images (what it adds to `register_sequence`), beside the whole
+/// stitch with compensation and without.
+fn bench_gain(c: &mut Criterion) {
+    let (imgs, cam) = views();
+    let with = StitchOptions::default();
+    let without = StitchOptions {
+        gain: GainOptions::off(),
+        ..with
+    };
+    let reg = register_sequence(&imgs, &cam, None, &with).expect("register");
+    let warped: Vec<Warped> = imgs
+        .iter()
+        .map(|g| warp(g, &cam, reg.scale()).expect("warp"))
+        .collect();
+    let mut g = c.benchmark_group("gain_18_views_640x480");
+    g.sample_size(10);
+    g.bench_function("estimate_gains", |b| {
+        b.iter(|| estimate_gains(&warped, &reg, &with.gain))
+    });
+    g.bench_function("stitch_with_gain_compensation", |b| {
+        b.iter(|| stitch(&imgs, &cam, None, &with).expect("stitch"))
+    });
+    g.bench_function("stitch_without_gain_compensation", |b| {
+        b.iter(|| stitch(&imgs, &cam, None, &without).expect("stitch"))
+    });
+    g.finish();
+}
+
+criterion_group!(benches, bench, bench_gain);
 criterion_main!(benches);

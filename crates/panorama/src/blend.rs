@@ -2,7 +2,8 @@
 //! mapped straight back into each source image through the inverse of Eq. 1
 //! (one interpolation, no intermediate warp), and where images overlap they are
 //! blended by feathering: each weighted by its distance to its own border, so
-//! that a seam fades over the whole overlap instead of cutting.
+//! that a seam fades over the whole overlap instead of cutting. Each image's
+//! grey levels are multiplied by its gain ([`Registration::gains`]) first.
 
 use std::f64::consts::{PI, TAU};
 
@@ -94,22 +95,25 @@ pub fn compose(images: &[Gray], reg: Registration, blend: Blend) -> Result<Panor
         for (i, cols) in columns.iter().enumerate() {
             let dy = strip_row - reg.rows[i] - cam.cy;
             let img = &images[i];
+            let gain = reg.gain(i);
             for (c, m) in cols.iter().enumerate() {
                 let Some(m) = m else { continue };
                 let y = cam.cy + dy * m.inv_cos;
                 let Some(g) = img.sample(m.x, y) else {
                     continue;
                 };
+                // A gain of 1 leaves the level exactly as it is.
+                let g = gain * f64::from(g);
                 let weight = m.edge.min(y + 0.5).min(hf - 0.5 - y).max(1e-3);
                 let a = &mut acc[c];
                 match blend {
                     Blend::Feather => {
-                        a.0 += weight * f64::from(g);
+                        a.0 += weight * g;
                         a.1 += weight;
                     }
                     Blend::Seam => {
                         if weight > a.1 {
-                            *a = (weight * f64::from(g), weight);
+                            *a = (weight * g, weight);
                         }
                     }
                 }

@@ -168,6 +168,7 @@ mod tests {
             links: vec![],
             closed: false,
             loop_error: None,
+            gains: vec![1.0, 1.0],
         };
         // The principal point of image 1 looks along its pan.
         let b = pixel_bearing(&reg, 1, cam.cx, cam.cy);

@@ -8,7 +8,9 @@
 //! - [`register`]: translation from matched local features (robust fit).
 //! - [`correlate`]: the fallback, coarse-to-fine maximisation of normalised
 //!   correlation.
-//! - [`stitch`]: the sequence registered, the loop closed, the strip composed.
+//! - [`stitch`](mod@stitch): the sequence registered, the loop closed, the strip composed.
+//! - [`gain`]: one gain per view from the overlaps, so that views taken at
+//!   different gains or exposures blend without bands.
 //! - [`blend`]: feathered seams.
 //! - [`features`]: features from the original images mapped to bearings.
 //! - [`mirror`]: catadioptric images unwrapped, their features to bearings.
@@ -19,6 +21,7 @@ pub mod blend;
 pub mod correlate;
 pub mod cylinder;
 pub mod features;
+pub mod gain;
 mod image;
 pub mod mirror;
 pub mod register;
@@ -27,6 +30,7 @@ pub mod stitch;
 
 pub use crate::image::GrayFiles;
 pub use cataglyph_core::{Gray, Pinhole};
+pub use gain::GainOptions;
 pub use stitch::{stitch, Panorama, Registration, StitchOptions};
 
 /// What can go wrong acquiring a panorama.

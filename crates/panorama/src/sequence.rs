@@ -1,6 +1,6 @@
 //! What stitching makes: the registration of a sequence on the cylinder (its
 //! links and pans) and the panorama composed from it, shared by
-//! [`crate::stitch`] (which registers) and [`crate::blend`] (which composes).
+//! [`crate::stitch`](mod@crate::stitch) (which registers) and [`crate::blend`] (which composes).
 
 use std::f64::consts::TAU;
 
@@ -23,7 +23,8 @@ pub struct Link {
     pub translation: Translation,
 }
 
-/// Where every image sits on the cylinder.
+/// Where every image sits on the cylinder, and the gain that brings it to
+/// the brightness of its neighbours.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Registration {
     /// The camera of every image.
@@ -43,12 +44,25 @@ pub struct Registration {
     /// For a closed loop, how far the measured turn missed one turn before the
     /// error was spread: `turn / 2 pi - 1`.
     pub loop_error: Option<f64>,
+    /// Each image's gain, applied to its grey levels before blending
+    /// ([`crate::gain`]); all 1 when compensation is off.
+    pub gains: Vec<f64>,
 }
 
 impl Registration {
     /// Columns per radian on the cylinder.
     pub fn scale(&self) -> f64 {
         f64::from(self.width) / TAU
+    }
+
+    /// Image `i`'s gain: 1 where `gains` has none or one that is not a
+    /// positive number.
+    pub fn gain(&self, i: usize) -> f64 {
+        self.gains
+            .get(i)
+            .copied()
+            .filter(|g| g.is_finite() && *g > 0.0)
+            .unwrap_or(1.0)
     }
 }
 
@@ -133,7 +147,7 @@ impl Panorama {
     }
 
     /// The `dataset.json` form of `design.md` (geometry and source), with the
-    /// coverage and each image's pan beside it.
+    /// coverage and each image's pan and gain beside it.
     pub fn info(&self, files: &[String]) -> serde_json::Value {
         let info = DatasetInfo {
             geometry: self.geometry.clone(),
@@ -160,7 +174,12 @@ impl Panorama {
                     .pans
                     .iter()
                     .zip(files)
-                    .map(|(p, f)| serde_json::json!({"file": f, "pan_deg": p.to_degrees()}))
+                    .enumerate()
+                    .map(|(i, (p, f))| serde_json::json!({
+                        "file": f,
+                        "pan_deg": p.to_degrees(),
+                        "gain": self.registration.gain(i),
+                    }))
                     .collect::<Vec<_>>()),
             );
         }

@@ -1,7 +1,8 @@
 //! 360 degree stitching: successive images registered on the cylinder (features
 //! first, correlation where they fail), the loop closed when the last image
 //! overlaps the first (the accumulated error spread over every link so that the
-//! panorama is exactly one turn wide), then the strip composed ([`crate::blend`]).
+//! panorama is exactly one turn wide), each image's gain estimated from the
+//! overlaps ([`crate::gain`]), then the strip composed ([`crate::blend`]).
 //!
 //! Conventions: pans are counter-clockwise (a camera panning left has a
 //! positive pan), the first image at 0; the panorama's columns run clockwise
@@ -18,6 +19,7 @@ use crate::correlate::{correlation_translation, CorrelationOptions};
 use cataglyph_core::Pinhole;
 
 use crate::cylinder::{check_size, warp, Warped};
+use crate::gain::{estimate_gains, GainOptions};
 use crate::register::{feature_translation, keypoints, FeatureOptions, Keypoints, Translation};
 use crate::{Gray, PanoramaError, Result};
 
@@ -39,6 +41,9 @@ pub struct StitchOptions {
     pub loop_tolerance: f64,
     /// How the seams are blended.
     pub blend: Blend,
+    /// Gain compensation before blending (on by default; off, the views are
+    /// blended as they came).
+    pub gain: GainOptions,
 }
 
 impl Default for StitchOptions {
@@ -50,6 +55,7 @@ impl Default for StitchOptions {
             correlation: CorrelationOptions::default(),
             loop_tolerance: 0.05,
             blend: Blend::Feather,
+            gain: GainOptions::default(),
         }
     }
 }
@@ -80,7 +86,8 @@ fn check_input(images: &[Gray], cam: &Pinhole, pans: Option<&[f64]>) -> Result<(
 /// Registers a sequence of images taken in order while the camera turned:
 /// each image with the next, and the last with the first where they overlap.
 /// `pans` (radians, counter-clockwise, from the pan-tilt unit) are only the
-/// starting guess of each registration.
+/// starting guess of each registration. The images' gains are estimated from
+/// their overlaps as placed (`opts.gain`).
 pub fn register_sequence(
     images: &[Gray],
     cam: &Pinhole,
@@ -198,7 +205,7 @@ pub fn register_sequence(
             translation: t,
         });
     }
-    Ok(Registration {
+    let mut registration = Registration {
         camera: *cam,
         width,
         pans: pans_out,
@@ -206,12 +213,15 @@ pub fn register_sequence(
         links,
         closed: closed.is_some(),
         loop_error: closed.map(|c| c.2),
-    })
+        gains: vec![],
+    };
+    registration.gains = estimate_gains(&warped, &registration, &opts.gain);
+    Ok(registration)
 }
 
 /// Stitches images taken in order by a camera turning about its centre with
-/// square pixels of focal length `cam.fx`: registration, loop closure,
-/// blending, crop.
+/// square pixels of focal length `cam.fx`: registration, loop closure, gain
+/// compensation, blending, crop.
 pub fn stitch(
     images: &[Gray],
     cam: &Pinhole,
