@@ -12,7 +12,7 @@ SUDO := $(shell [ "$$(id -u)" -eq 0 ] || echo sudo)
 CARGO ?= cargo
 JOBS ?= 2
 
-.PHONY: run test deps test-deps build bench fmt clippy check-maps eval-navigation eval-catchment eval-compass
+.PHONY: run test deps test-deps build bench fmt clippy check-maps eval-navigation eval-catchment eval-compass eval-record
 
 # $(call apt-install,PACKAGES,EXTRA_FLAGS): installs those not installed yet.
 define apt-install
@@ -64,6 +64,12 @@ eval-navigation: test-deps
 # Every heading source against the truth on 200 rendered queries (issue 15).
 eval-compass: test-deps
 	$(CARGO) test -j$(JOBS) --release --test cli_compass -- --ignored --nocapture --test-threads 1
+
+# Maps the robot records itself (issue 16): the lab's route recorded by the
+# simulated robot and through the P2OS driver with the PTU sweep, each map
+# navigated between its places (about 20 minutes).
+eval-record: test-deps
+	$(CARGO) test -j$(JOBS) --release --test recorded_maps -- --ignored --nocapture --test-threads 1
 
 eval-catchment: test-deps
 	$(CARGO) test -j$(JOBS) --release --test cli_catchment -- --ignored --nocapture --test-threads 1

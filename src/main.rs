@@ -10,6 +10,7 @@ mod navigate;
 mod panorama;
 mod plan;
 mod ptu;
+mod record;
 mod render;
 mod robot;
 mod sim;

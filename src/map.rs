@@ -19,6 +19,12 @@ pub enum MapCommand {
     ///
     /// Example: cataglyph map build --dataset grid/ --out maps/lab.sqlite --edges grid
     Build(BuildArgs),
+    /// The robot records a data set of panoramas: it drives a route of
+    /// waypoints by itself (or is driven from the keyboard) and takes a place
+    /// every metre and at each waypoint, with the pose from odometry.
+    ///
+    /// Example: cataglyph map record --robot sim:robot-lab --start 6.3,1.1,90 --route route.txt --out lab-record/
+    Record(crate::record::RecordArgs),
     /// What a map holds: places, features, edges, vocabulary, how it was made.
     ///
     /// Example: cataglyph map info maps/lab.sqlite --json
@@ -58,7 +64,9 @@ pub struct BuildArgs {
     detector: DetectorKind,
     /// Edges of the place graph: grid (the four neighbours of a regular grid),
     /// knn:K (each place to its K nearest), radius:M (every pair at most M
-    /// metres apart) or none.
+    /// metres apart), route[:M] (a recorded route: each place to the next,
+    /// and places at most M metres apart, default 1.5, whose signatures
+    /// verify: loops of the route) or none.
     #[arg(long, default_value = "grid")]
     edges: Edges,
     /// Words of the visual vocabulary (about; a tree of branching at most 10
@@ -88,6 +96,7 @@ pub struct BuildArgs {
 pub fn run(cmd: MapCommand) -> Result<()> {
     match cmd {
         MapCommand::Build(args) => build(&args),
+        MapCommand::Record(args) => crate::record::run(args),
         MapCommand::Info { map, json } => {
             let summary = MapSummary::of(&Map::open(&map)?);
             if json {

@@ -32,20 +32,8 @@ pub struct NavigateArgs {
     /// with --focal for a camera on a pan-tilt unit).
     #[arg(long, default_value = "sim")]
     robot: String,
-    /// The pan-tilt unit's serial device or tcp://HOST:PORT (the robot): its
-    /// camera sweeps round and the views are stitched. Without it the camera
-    /// takes whole panoramas itself, in the map's image geometry (a camera
-    /// under a mirror).
-    #[arg(long)]
-    ptu: Option<String>,
-    /// The robot's camera: a device number, a video file or a GStreamer
-    /// pipeline (the robot).
-    #[arg(long)]
-    camera: Option<String>,
-    /// The focal length in pixels of the camera on the pan-tilt unit (the
-    /// robot, with --ptu).
-    #[arg(long)]
-    focal: Option<f64>,
+    #[command(flatten)]
+    hardware: HardwareArgs,
     /// Where the simulated robot starts: X,Y,HEADING (metres, degrees);
     /// default: at the map's first place, heading 0.
     #[arg(long, value_parser = parse_start)]
@@ -102,7 +90,38 @@ pub struct NavigateArgs {
     json: bool,
 }
 
-fn parse_start(s: &str) -> Result<Pose2, String> {
+/// The robot's camera (the robot only), for `navigate` and `map record`.
+#[derive(Args)]
+pub struct HardwareArgs {
+    /// The pan-tilt unit's serial device, tcp://HOST:PORT, or `aux` when it
+    /// is wired to the robot's auxiliary serial port (the robot): its camera
+    /// sweeps round and the views are stitched. Without it the camera
+    /// takes whole panoramas itself (a camera under a mirror): in the map's
+    /// image geometry for `navigate`, in --geometry for `map record`.
+    #[arg(long)]
+    ptu: Option<String>,
+    /// The robot's camera: a device number, a video file or a GStreamer
+    /// pipeline (the robot).
+    #[arg(long)]
+    camera: Option<String>,
+    /// The focal length in pixels of the camera on the pan-tilt unit (the
+    /// robot, with --ptu).
+    #[arg(long)]
+    focal: Option<f64>,
+}
+
+impl HardwareArgs {
+    /// What the flags say.
+    pub fn hardware(&self) -> Hardware {
+        Hardware {
+            ptu: self.ptu.clone(),
+            camera: self.camera.clone(),
+            focal: self.focal,
+        }
+    }
+}
+
+pub fn parse_start(s: &str) -> Result<Pose2, String> {
     let v: Vec<f64> = s
         .split(',')
         .map(|p| p.trim().parse::<f64>())
@@ -136,11 +155,7 @@ pub fn run(args: NavigateArgs) -> Result<()> {
         goal: session.resolve(&args.goal)?,
         config,
         robot,
-        hardware: Hardware {
-            ptu: args.ptu.clone(),
-            camera: args.camera.clone(),
-            focal: args.focal,
-        },
+        hardware: args.hardware.hardware(),
         start: args.start,
         noise: SimNoise {
             compass_sigma: args.compass_noise.to_radians(),

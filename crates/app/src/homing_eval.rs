@@ -261,6 +261,7 @@ mod tests {
                     pose,
                     z: 1.0,
                     file: format!("{i}.png").into(),
+                    truth: None,
                 })
                 .collect(),
         };

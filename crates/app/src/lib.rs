@@ -18,6 +18,7 @@ pub mod homing_eval;
 pub mod mapbuild;
 pub mod navigate;
 pub mod plot;
+pub mod record;
 pub mod world;
 
 /// The examples of the crate's README, run as doctests.

@@ -22,12 +22,12 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 
 use anyhow::{bail, Context, Result};
 use cataglyph_core::dataset::{Dataset, DatasetEntry, DatasetInfo, ENTRIES_FILE, INFO_FILE};
-use cataglyph_core::{Feature, Pose2, Signature, Strip, StripSampler, StripSpec};
+use cataglyph_core::{Feature, PlaceId, Pose2, Signature, Strip, StripSampler, StripSpec};
 use cataglyph_features::{load_gray, DetectorKind, Extractor, RegionOrientation, Selection};
 use cataglyph_localize::vocabulary::{VocabularyConfig, FORMAT};
 use cataglyph_localize::{Duplicates, PlaceRecognizer, RecognizerConfig};
 use cataglyph_map::{
-    DuplicatesRecord, EdgeRule, MapProvenance, MapWriter, NewPlace, StoredVocabulary,
+    DuplicatesRecord, Edge, EdgeRule, MapProvenance, MapWriter, NewPlace, StoredVocabulary,
     VocabularyRecord,
 };
 use rayon::prelude::*;
@@ -112,7 +112,19 @@ pub enum Edges {
     None,
     /// Edges from the poses by a rule.
     Rule(EdgeRule),
+    /// A recorded route (`map record`): each place to the one recorded after
+    /// it, and two places at most `within` metres apart (by their poses)
+    /// whose signatures verify against each other (the essential matrix
+    /// with the localiser's inliers), so that where the route comes back
+    /// the graph closes a loop.
+    Route {
+        /// Metres.
+        within: f64,
+    },
 }
+
+/// How far apart `--edges route` looks for places that close a loop, metres.
+pub const ROUTE_LOOP_RADIUS: f64 = 1.5;
 
 impl std::fmt::Display for Edges {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
@@ -121,6 +133,7 @@ impl std::fmt::Display for Edges {
             Self::Rule(EdgeRule::Grid) => f.write_str("grid"),
             Self::Rule(EdgeRule::Knn(k)) => write!(f, "knn:{k}"),
             Self::Rule(EdgeRule::Radius(m)) => write!(f, "radius:{m}"),
+            Self::Route { within } => write!(f, "route:{within}"),
         }
     }
 }
@@ -128,14 +141,31 @@ impl std::fmt::Display for Edges {
 impl std::str::FromStr for Edges {
     type Err = String;
 
-    /// `grid`, `knn:K`, `radius:M` or `none`.
+    /// `grid`, `knn:K`, `radius:M`, `route[:M]` or `none`.
     fn from_str(s: &str) -> Result<Self, String> {
-        if s == "none" {
-            return Ok(Edges::None);
+        let expected = || {
+            "expected grid, knn:K (K >= 1), radius:M (M > 0 metres), route[:M] or none".to_string()
+        };
+        match s.split_once(':') {
+            None if s == "none" => return Ok(Edges::None),
+            None if s == "route" => {
+                return Ok(Edges::Route {
+                    within: ROUTE_LOOP_RADIUS,
+                })
+            }
+            Some(("route", m)) => {
+                return m
+                    .parse::<f64>()
+                    .ok()
+                    .filter(|m| m.is_finite() && *m >= 0.0)
+                    .map(|within| Edges::Route { within })
+                    .ok_or_else(expected)
+            }
+            _ => {}
         }
-        s.parse::<EdgeRule>().map(Edges::Rule).map_err(|_| {
-            "expected grid, knn:K (K >= 1), radius:M (M > 0 metres) or none".to_string()
-        })
+        s.parse::<EdgeRule>()
+            .map(Edges::Rule)
+            .map_err(|_| expected())
     }
 }
 
@@ -198,6 +228,7 @@ fn load_source(dir: &Path) -> Result<Source> {
                 pose: Pose2::new(0.0, 0.0, 0.0),
                 z: 0.0,
                 file,
+                truth: None,
             })
             .collect(),
     };
@@ -245,14 +276,12 @@ pub fn build_map(
 ) -> Result<Built> {
     let source = load_source(dataset)?;
     let ds = &source.dataset;
-    if let Edges::Rule(rule) = options.edges {
-        if !source.posed {
-            bail!(
-                "{}: the data set has no poses (no {ENTRIES_FILE}), and --edges {} needs them; use --edges none",
-                dataset.display(),
-                Edges::Rule(rule)
-            );
-        }
+    if !matches!(options.edges, Edges::None) && !source.posed {
+        bail!(
+            "{}: the data set has no poses (no {ENTRIES_FILE}), and --edges {} needs them; use --edges none",
+            dataset.display(),
+            options.edges
+        );
     }
     let mut names = std::collections::HashSet::new();
     for e in &ds.entries {
@@ -357,6 +386,9 @@ fn fill(
         if source.posed {
             place = place.with_pose(entry.pose).with_compass(entry.pose.heading);
         }
+        if let Some(truth) = entry.truth {
+            place = place.with_truth(truth);
+        }
         let id = writer.add_place(&place)?;
         if source.posed {
             posed.push((id, entry.pose));
@@ -365,16 +397,17 @@ fn fill(
     }
     let feature_count: usize = signatures.iter().map(|s| s.features.len()).sum();
 
+    let recognizer = PlaceRecognizer::new(&signatures, RecognizerConfig::default())?;
     let edges = match options.edges {
         Edges::None => Vec::new(),
         Edges::Rule(rule) => rule.edges(&posed),
+        Edges::Route { within } => route_edges(&posed, &signatures, &recognizer, within)?,
     };
     for e in &edges {
         writer.add_edge(e.a, e.b, e.weight)?;
     }
 
     let mut warnings = Vec::new();
-    let recognizer = PlaceRecognizer::new(signatures, RecognizerConfig::default())?;
     let words = match recognizer.train_vocabulary(vocabulary) {
         Ok(v) => {
             writer.set_vocabulary(&StoredVocabulary {
@@ -401,6 +434,36 @@ fn fill(
         words,
         warnings,
     })
+}
+
+/// The edges of a recorded route: each place to the next, and the pairs
+/// within `within` metres whose signatures verify. Weighted by the
+/// distance of their poses, so that the planner's straight-line heuristic
+/// stays admissible however far odometry drifted.
+fn route_edges(
+    posed: &[(PlaceId, Pose2)],
+    signatures: &[Signature],
+    recognizer: &PlaceRecognizer,
+    within: f64,
+) -> Result<Vec<Edge>> {
+    let edge = |i: usize, j: usize| Edge {
+        a: posed[i].0,
+        b: posed[j].0,
+        weight: Some(posed[i].1.distance_to(&posed[j].1)),
+    };
+    let mut edges: Vec<Edge> = (1..posed.len()).map(|i| edge(i - 1, i)).collect();
+    for i in 0..posed.len() {
+        for j in i + 2..posed.len() {
+            if posed[i].1.distance_to(&posed[j].1) > within {
+                continue;
+            }
+            let evidence = recognizer.against(&signatures[i].features, posed[j].0)?;
+            if evidence.verified.is_some() {
+                edges.push(edge(i, j));
+            }
+        }
+    }
+    Ok(edges)
 }
 
 #[cfg(test)]
@@ -433,5 +496,8 @@ mod tests {
             "radius:1.5"
         );
         assert!("mesh".parse::<Edges>().unwrap_err().contains("knn:K"));
+        assert_eq!("route".parse::<Edges>().unwrap().to_string(), "route:1.5");
+        assert_eq!("route:2".parse::<Edges>().unwrap().to_string(), "route:2");
+        assert!("route:-1".parse::<Edges>().is_err());
     }
 }

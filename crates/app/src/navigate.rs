@@ -24,7 +24,8 @@ use std::time::Duration;
 
 use anyhow::{bail, Context, Result};
 use cataglyph_core::geometry::ImageGeometry;
-use cataglyph_core::{PlaceId, Pose2};
+use cataglyph_core::{PlaceId, Pose2, StripSpec};
+use cataglyph_features::Extractor;
 use cataglyph_localize::RecognizerConfig;
 use cataglyph_map::Map;
 use cataglyph_nav::navigator::{HeadingChange, Observer};
@@ -105,8 +106,9 @@ impl std::str::FromStr for RobotSpec {
 /// The robot's camera (on the robot only).
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct Hardware {
-    /// The pan-tilt unit's serial device or `tcp://HOST:PORT`: its camera sweeps
-    /// round and the views are stitched. Without it the camera takes whole
+    /// The pan-tilt unit's serial device, `tcp://HOST:PORT`, or `aux` (on the
+    /// robot's auxiliary serial port): its camera sweeps round and the views
+    /// are stitched. Without it the camera takes whole
     /// panoramas itself, in the map's geometry (a camera under a mirror).
     pub ptu: Option<String>,
     /// The camera: a device number, a video file or a GStreamer pipeline.
@@ -294,7 +296,8 @@ impl Session {
         Ok(())
     }
 
-    /// The start pose: `start`, else the map's first place facing 0.
+    /// The start pose: `start`, else the map's first place (where it truly
+    /// is, for a map recorded in simulation) facing 0.
     pub fn start_pose(&self, start: Option<Pose2>) -> Result<Pose2> {
         if let Some(s) = start {
             return Ok(s);
@@ -302,7 +305,7 @@ impl Session {
         self.map
             .places()
             .first()
-            .and_then(|p| p.pose)
+            .and_then(|p| self.world_pose(p.id))
             .map(|p| Pose2::new(p.x, p.y, 0.0))
             .context("the map's first place has no pose; give --start X,Y,HEADING")
     }
@@ -366,18 +369,7 @@ impl Session {
 
     /// The simulated robot of `job` in `world`.
     pub fn sim_robot(&self, world: &World, job: &Job) -> Result<SimRobot> {
-        let mut config = SimRobotConfig {
-            seed: job.seed,
-            compass: Some(CompassNoise {
-                bias: 0.0,
-                sigma: job.noise.compass_sigma,
-                faults: job.noise.compass_faults.clone(),
-            }),
-            ..SimRobotConfig::default()
-        };
-        if !job.noise.odometry {
-            config.odometry = OdometryNoise::NONE;
-        }
+        let config = sim_robot_config(&job.noise, job.seed);
         Ok(SimRobot::new(world, self.start_pose(job.start)?, config)?)
     }
 
@@ -525,63 +517,15 @@ impl Session {
         device: &str,
         observer: Observer<'static>,
     ) -> Result<Outcome> {
-        let hw = &job.hardware;
-        let Some(cam) = &hw.camera else {
-            bail!("the robot needs --camera SOURCE (and --ptu DEVICE with --focal PIXELS for a camera on a pan-tilt unit)");
-        };
-        // How panoramas are taken: a sweep of the camera on the pan-tilt unit,
-        // or whole from one frame, in the map's geometry (known before anything
-        // moves).
-        enum Lens<'a> {
-            Sweep(&'a str, f64),
-            Whole(ImageGeometry),
-        }
-        let lens = match (&hw.ptu, hw.focal) {
-            (Some(ptu), Some(focal)) if focal.is_finite() && focal > 0.0 => Lens::Sweep(ptu, focal),
-            (Some(_), Some(_)) => bail!("--focal must be positive pixels"),
-            (Some(_), None) => bail!("a camera on a pan-tilt unit needs --focal PIXELS"),
-            (None, Some(_)) => {
-                bail!(
-                    "--focal is the focal length of the camera on the pan-tilt unit: give --ptu too"
-                )
-            }
-            (None, None) => Lens::Whole(self.geometry()?),
-        };
+        let lens = Lens::of(&job.hardware, || self.geometry())?;
         let robot = Arc::new(connect(device).await?);
-        let mut cam = OpenCvCamera::open(CameraSource::parse(cam), CameraConfig::default()).await?;
-        let mut source: Box<dyn PanoramaSource> = match lens {
-            Lens::Sweep(ptu, focal) => {
-                let ptu = Ptu46::connect(ptu, PtuConfig::default()).await?;
-                let first = cam.capture().await?;
-                let pinhole = Pinhole::new(first.width, first.height, focal)?;
-                Box::new(
-                    SweepSource::new(
-                        Box::new(ptu),
-                        Box::new(cam),
-                        Some(robot.clone() as Arc<dyn MobileBase>),
-                        sweep_plan(first.width, focal),
-                        pinhole,
-                        self.camera.extractor,
-                    )
-                    .with_strip(self.camera.strip),
-                )
-            }
-            Lens::Whole(geometry) => {
-                let first = cam.capture().await?;
-                let (w, h) = geometry.size();
-                if (first.width, first.height) != (w, h) {
-                    bail!(
-                        "the camera gives {} x {} frames; the map's panoramas are {w} x {h}",
-                        first.width,
-                        first.height
-                    );
-                }
-                Box::new(
-                    PanoramicCamera::new(Box::new(cam), geometry, self.camera.extractor)
-                        .with_strip(self.camera.strip),
-                )
-            }
-        };
+        let mut source = robot_source(
+            &lens,
+            robot.clone(),
+            self.camera.extractor,
+            self.camera.strip,
+        )
+        .await?;
         let r = robot.clone();
         let (trajectory, observer) = recording(observer, move || r.state().pose);
         let result = self
@@ -601,7 +545,7 @@ impl Session {
     /// What `outcome` comes to.
     pub fn summary(&self, outcome: &Outcome) -> Summary {
         let report = outcome.report();
-        let goal = self.places.place(outcome.goal).and_then(|p| p.pose);
+        let goal = self.world_pose(outcome.goal);
         let final_distance_m = match (outcome.truth, goal) {
             (Some(t), Some(g)) => Some((t.x - g.x).hypot(t.y - g.y)),
             _ => None,
@@ -622,6 +566,13 @@ impl Session {
                 })
                 .collect(),
         }
+    }
+
+    /// Where the place `id` is in a simulated world: its true pose when the
+    /// map was recorded in simulation (its pose is odometry's), else its pose.
+    pub fn world_pose(&self, id: PlaceId) -> Option<Pose2> {
+        let place = self.map.places().iter().find(|p| p.id == id)?;
+        place.truth.or(place.pose)
     }
 
     /// The name of the place `id`.
@@ -658,7 +609,7 @@ impl Session {
         let places: Vec<(String, f64, f64)> = nav_map
             .places()
             .iter()
-            .filter_map(|p| p.pose.map(|q| (p.name.clone(), q.x, q.y)))
+            .filter_map(|p| self.world_pose(p.id).map(|q| (p.name.clone(), q.x, q.y)))
             .collect();
         let index = |name: &str| places.iter().position(|p| p.0 == name);
         let edges = nav_map
@@ -707,8 +658,131 @@ impl Session {
     }
 }
 
+/// The simulated robot's settings for `noise` and `seed`.
+pub(crate) fn sim_robot_config(noise: &SimNoise, seed: u64) -> SimRobotConfig {
+    let mut config = SimRobotConfig {
+        seed,
+        compass: Some(CompassNoise {
+            bias: 0.0,
+            sigma: noise.compass_sigma,
+            faults: noise.compass_faults.clone(),
+        }),
+        ..SimRobotConfig::default()
+    };
+    if !noise.odometry {
+        config.odometry = OdometryNoise::NONE;
+    }
+    config
+}
+
+/// How the robot's camera takes panoramas: a sweep of the camera on the
+/// pan-tilt unit, or whole from one frame in a known geometry.
+pub(crate) enum Lens {
+    /// The pan-tilt unit's address, the camera's, its focal length (pixels).
+    Sweep {
+        /// The pan-tilt unit.
+        ptu: String,
+        /// The camera.
+        camera: String,
+        /// Focal length, pixels.
+        focal: f64,
+    },
+    /// The camera and the geometry of its frames.
+    Whole {
+        /// The camera.
+        camera: String,
+        /// Its frames' geometry.
+        geometry: ImageGeometry,
+    },
+}
+
+impl Lens {
+    /// The lens of `hw`, checked before anything moves; `geometry` gives the
+    /// geometry of a camera that takes whole panoramas.
+    pub(crate) fn of(
+        hw: &Hardware,
+        geometry: impl FnOnce() -> Result<ImageGeometry>,
+    ) -> Result<Self> {
+        let Some(camera) = hw.camera.clone() else {
+            bail!("the robot needs --camera SOURCE (and --ptu DEVICE with --focal PIXELS for a camera on a pan-tilt unit)");
+        };
+        Ok(match (&hw.ptu, hw.focal) {
+            (Some(ptu), Some(focal)) if focal.is_finite() && focal > 0.0 => Lens::Sweep {
+                ptu: ptu.clone(),
+                camera,
+                focal,
+            },
+            (Some(_), Some(_)) => bail!("--focal must be positive pixels"),
+            (Some(_), None) => bail!("a camera on a pan-tilt unit needs --focal PIXELS"),
+            (None, Some(_)) => {
+                bail!(
+                    "--focal is the focal length of the camera on the pan-tilt unit: give --ptu too"
+                )
+            }
+            (None, None) => Lens::Whole {
+                camera,
+                geometry: geometry()?,
+            },
+        })
+    }
+}
+
+/// The `--ptu` of a pan-tilt unit wired to the robot's auxiliary serial
+/// port, its bytes carried by P2OS.
+pub const PTU_ON_AUX: &str = "aux";
+
+/// The panorama source of the robot's camera through `lens`, the robot
+/// turning for the views its pan-tilt unit cannot reach.
+pub(crate) async fn robot_source(
+    lens: &Lens,
+    robot: Arc<P2osRobot>,
+    extractor: Extractor,
+    strip: Option<StripSpec>,
+) -> Result<Box<dyn PanoramaSource>> {
+    let open =
+        |camera: &str| OpenCvCamera::open(CameraSource::parse(camera), CameraConfig::default());
+    Ok(match lens {
+        Lens::Sweep { ptu, camera, focal } => {
+            let mut cam = open(camera).await?;
+            let ptu = if ptu == PTU_ON_AUX {
+                Ptu46::over_aux(robot.clone(), PtuConfig::default()).await?
+            } else {
+                Ptu46::connect(ptu, PtuConfig::default()).await?
+            };
+            let first = cam.capture().await?;
+            let pinhole = Pinhole::new(first.width, first.height, *focal)?;
+            Box::new(
+                SweepSource::new(
+                    Box::new(ptu),
+                    Box::new(cam),
+                    Some(robot as Arc<dyn MobileBase>),
+                    sweep_plan(first.width, *focal),
+                    pinhole,
+                    extractor,
+                )
+                .with_strip(strip),
+            )
+        }
+        Lens::Whole { camera, geometry } => {
+            let mut cam = open(camera).await?;
+            let first = cam.capture().await?;
+            let (w, h) = geometry.size();
+            if (first.width, first.height) != (w, h) {
+                bail!(
+                    "the camera gives {}x{} frames; the panoramas are {w}x{h}",
+                    first.width,
+                    first.height
+                );
+            }
+            Box::new(
+                PanoramicCamera::new(Box::new(cam), geometry.clone(), extractor).with_strip(strip),
+            )
+        }
+    })
+}
+
 /// The P2OS driver on `address`, sending STOP and CLOSE by itself on Ctrl-C.
-async fn connect(address: &str) -> Result<P2osRobot> {
+pub(crate) async fn connect(address: &str) -> Result<P2osRobot> {
     Ok(P2osRobot::connect(
         address,
         P2osConfig {

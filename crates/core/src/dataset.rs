@@ -17,6 +17,9 @@ pub const ENTRIES_FILE: &str = "database_entries.csv";
 pub const INFO_FILE: &str = "dataset.json";
 /// The header of the entries file as written.
 pub const ENTRIES_HEADER: &str = "X [mm], Y [mm], Z [mm], Heading [degrees], Filename";
+/// The columns of the true pose that a simulated recording adds after
+/// [`ENTRIES_HEADER`]'s (readers that do not know them skip them).
+pub const TRUTH_COLUMNS: [&str; 3] = ["True X [mm]", "True Y [mm]", "True Heading [degrees]"];
 
 /// What can go wrong reading or writing a data set.
 #[derive(Debug, thiserror::Error)]
@@ -157,6 +160,10 @@ pub struct DatasetEntry {
     pub z: f64,
     /// The image file, relative to the data set's folder.
     pub file: PathBuf,
+    /// Where the camera truly was, when the images were taken in a simulation
+    /// whose poses come from noisy odometry ([`TRUTH_COLUMNS`]).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub truth: Option<Pose2>,
 }
 
 impl DatasetEntry {
@@ -239,6 +246,7 @@ impl Dataset {
                 pose: Pose2::new(f64::from(x) * spacing, f64::from(y) * spacing, 0.0),
                 z: 0.0,
                 file,
+                truth: None,
             })
             .collect();
         Ok(Self {
@@ -254,18 +262,10 @@ impl Dataset {
     pub fn write_index(&self) -> Result<(), DatasetError> {
         let info = serde_json::to_string_pretty(&self.info).expect("the info serialises");
         write_atomic(&self.root.join(INFO_FILE), info.as_bytes())?;
-        let mut csv = String::from(ENTRIES_HEADER);
-        csv.push('\n');
+        let with_truth = self.entries.iter().any(|e| e.truth.is_some());
+        let mut csv = entries_header(with_truth);
         for e in &self.entries {
-            let _ = writeln!(
-                csv,
-                "{}, {}, {}, {}, {}",
-                round_mm(e.pose.x * 1000.0),
-                round_mm(e.pose.y * 1000.0),
-                round_mm(e.z * 1000.0),
-                round_mm(e.pose.heading.to_degrees()),
-                e.file.display()
-            );
+            csv.push_str(&entry_row(e, with_truth));
         }
         write_atomic(&self.root.join(ENTRIES_FILE), csv.as_bytes())
     }
@@ -274,6 +274,43 @@ impl Dataset {
     pub fn image_path(&self, i: usize) -> PathBuf {
         self.root.join(&self.entries[i].file)
     }
+}
+
+/// The first line of an entries file, with the truth columns or without.
+fn entries_header(with_truth: bool) -> String {
+    let mut line = String::from(ENTRIES_HEADER);
+    if with_truth {
+        for c in TRUTH_COLUMNS {
+            line.push_str(", ");
+            line.push_str(c);
+        }
+    }
+    line.push('\n');
+    line
+}
+
+/// One line of an entries file (a missing truth is written as the pose).
+fn entry_row(e: &DatasetEntry, with_truth: bool) -> String {
+    let mut line = format!(
+        "{}, {}, {}, {}, {}",
+        round_mm(e.pose.x * 1000.0),
+        round_mm(e.pose.y * 1000.0),
+        round_mm(e.z * 1000.0),
+        round_mm(e.pose.heading.to_degrees()),
+        e.file.display()
+    );
+    if with_truth {
+        let t = e.truth.unwrap_or(e.pose);
+        let _ = write!(
+            line,
+            ", {}, {}, {}",
+            round_mm(t.x * 1000.0),
+            round_mm(t.y * 1000.0),
+            round_mm(t.heading.to_degrees())
+        );
+    }
+    line.push('\n');
+    line
 }
 
 /// Numbers without binary noise (1500 rather than 1500.0000000000002), to 1e-9.
@@ -309,6 +346,136 @@ fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), DatasetError> {
     };
     std::fs::write(&tmp, bytes).map_err(io)?;
     std::fs::rename(&tmp, path).map_err(io)
+}
+
+/// A data set written one image at a time, as a robot records it: every
+/// moment the folder is a valid data set of the images so far.
+///
+/// `dataset.json` is written first (whole, then renamed); each image is written
+/// whole under a temporary name and renamed before its row is appended to
+/// `database_entries.csv` and synced. A process killed at any point leaves
+/// the rows of the images written before, and at most an image without a
+/// row, which the next append of that name replaces. Opening a folder that
+/// holds a data set continues it.
+#[derive(Debug)]
+pub struct DatasetAppender {
+    root: PathBuf,
+    entries: Vec<DatasetEntry>,
+    with_truth: bool,
+    file: std::fs::File,
+}
+
+impl DatasetAppender {
+    /// Opens `dir` for appending: a folder that is missing or empty gets
+    /// `info` and an entries file with its header (the truth columns when
+    /// `with_truth`); a folder that holds a data set is continued, when its
+    /// geometry is `info`'s (the truth columns as its header has them). A
+    /// last row cut short by a crash is dropped.
+    pub fn open(dir: &Path, info: &DatasetInfo, with_truth: bool) -> Result<Self, DatasetError> {
+        let io = |path: &Path| {
+            let path = path.to_path_buf();
+            move |source| DatasetError::Io { path, source }
+        };
+        std::fs::create_dir_all(dir).map_err(io(dir))?;
+        let entries_path = dir.join(ENTRIES_FILE);
+        let info_path = dir.join(INFO_FILE);
+        if info_path.is_file() {
+            let old = read_info(dir)?;
+            if old.geometry != info.geometry {
+                return Err(DatasetError::Info {
+                    path: info_path,
+                    message: "the data set was recorded with another camera geometry; record into a new folder".into(),
+                });
+            }
+            let mut text = if entries_path.is_file() {
+                read(&entries_path)?
+            } else {
+                String::new()
+            };
+            // A row cut short: everything after the last line end goes.
+            let whole = text.rfind('\n').map_or(0, |i| i + 1);
+            if whole < text.len() || text.is_empty() {
+                text.truncate(whole);
+                if text.is_empty() {
+                    text = entries_header(with_truth);
+                }
+                write_atomic(&entries_path, text.as_bytes())?;
+            }
+            let entries = parse_entries(&text, &entries_path)?;
+            let with_truth = text
+                .lines()
+                .next()
+                .is_some_and(|h| h.contains(TRUTH_COLUMNS[0]));
+            let file = std::fs::OpenOptions::new()
+                .append(true)
+                .open(&entries_path)
+                .map_err(io(&entries_path))?;
+            return Ok(Self {
+                root: dir.to_path_buf(),
+                entries,
+                with_truth,
+                file,
+            });
+        }
+        let occupied = std::fs::read_dir(dir).map_err(io(dir))?.next().is_some();
+        if occupied {
+            return Err(DatasetError::Info {
+                path: dir.to_path_buf(),
+                message: "holds files but no data set; record into an empty or new folder".into(),
+            });
+        }
+        let text = serde_json::to_string_pretty(info).expect("the info serialises");
+        write_atomic(&info_path, text.as_bytes())?;
+        write_atomic(&entries_path, entries_header(with_truth).as_bytes())?;
+        let file = std::fs::OpenOptions::new()
+            .append(true)
+            .open(&entries_path)
+            .map_err(io(&entries_path))?;
+        Ok(Self {
+            root: dir.to_path_buf(),
+            entries: Vec::new(),
+            with_truth,
+            file,
+        })
+    }
+
+    /// The rows so far, in order.
+    pub fn entries(&self) -> &[DatasetEntry] {
+        &self.entries
+    }
+
+    /// The folder.
+    pub fn root(&self) -> &Path {
+        &self.root
+    }
+
+    /// Writes `image` (an encoded image file) as `entry.file`, then appends
+    /// and syncs its row. The file must be a plain name not used by an
+    /// earlier row.
+    pub fn append(&mut self, entry: DatasetEntry, image: &[u8]) -> Result<(), DatasetError> {
+        use std::io::Write as _;
+        let path = self.root.join(&entry.file);
+        let plain = entry.file.components().count() == 1
+            && entry.file.file_name().is_some()
+            && !entry.file.to_string_lossy().contains([',', '\n', '\r']);
+        if !plain || self.entries.iter().any(|e| e.file == entry.file) {
+            return Err(DatasetError::Info {
+                path,
+                message: "not a new plain file name for an image of the data set".into(),
+            });
+        }
+        write_atomic(&path, image)?;
+        let row = entry_row(&entry, self.with_truth);
+        let entries_path = self.root.join(ENTRIES_FILE);
+        let io = |source| DatasetError::Io {
+            path: entries_path.clone(),
+            source,
+        };
+        self.file.write_all(row.as_bytes()).map_err(io)?;
+        self.file.sync_data().map_err(io)?;
+        self.entries.push(entry);
+        Ok(())
+    }
 }
 
 const IMAGE_EXTENSIONS: &[&str] = &["png", "jpg", "jpeg", "bmp", "pgm", "ppm", "tif", "tiff"];
@@ -352,6 +519,11 @@ fn parse_entries(text: &str, path: &Path) -> Result<Vec<DatasetEntry>, DatasetEr
         column("Heading [degrees]")?,
         column("Filename")?,
     );
+    // The true pose, when all three of its columns are there.
+    let truth = TRUTH_COLUMNS
+        .iter()
+        .map(|c| names.iter().position(|n| n.eq_ignore_ascii_case(c)))
+        .collect::<Option<Vec<usize>>>();
     let mut entries = Vec::new();
     for (i, line) in lines {
         let line_no = i + 1;
@@ -384,10 +556,19 @@ fn parse_entries(text: &str, path: &Path) -> Result<Vec<DatasetEntry>, DatasetEr
                 format!("'{}' is not a file name inside the data set", fields[cf]),
             ));
         }
+        let truth = match &truth {
+            Some(t) => Some(Pose2::new(
+                num(t[0])? / 1000.0,
+                num(t[1])? / 1000.0,
+                num(t[2])?.to_radians(),
+            )),
+            None => None,
+        };
         entries.push(DatasetEntry {
             pose: Pose2::new(num(cx)? / 1000.0, num(cy)? / 1000.0, num(ch)?.to_radians()),
             z: num(cz)? / 1000.0,
             file,
+            truth,
         });
     }
     Ok(entries)
@@ -419,11 +600,13 @@ mod tests {
                     pose: Pose2::new(1.5, 0.3, 0.0),
                     z: 1.0,
                     file: "0_0.png".into(),
+                    truth: None,
                 },
                 DatasetEntry {
                     pose: Pose2::new(-2.0, 4.25, 1.0),
                     z: 1.0,
                     file: "a b.png".into(),
+                    truth: None,
                 },
             ],
         };
@@ -538,5 +721,73 @@ mod tests {
             ImageSource::rendered("square-room").to_string(),
             "rendered world 'square-room'"
         );
+    }
+    fn entry(i: usize, truth: Option<Pose2>) -> DatasetEntry {
+        DatasetEntry {
+            pose: Pose2::new(i as f64 * 0.5, -0.25, 0.1 * i as f64),
+            z: 1.0,
+            file: format!("p{i:03}.png").into(),
+            truth,
+        }
+    }
+
+    #[test]
+    fn an_appended_data_set_loads_at_every_moment_and_resumes() {
+        let dir = temp("append");
+        let info = DatasetInfo {
+            geometry: ImageGeometry::cylindrical(720, 180, 1.2),
+            source: Some(ImageSource::rendered("robot-lab")),
+        };
+        let mut rec = DatasetAppender::open(&dir, &info, true).unwrap();
+        // Before any image: the folder is a data set of no image.
+        assert!(matches!(Dataset::load(&dir), Err(DatasetError::Empty(_))));
+        rec.append(entry(0, Some(Pose2::new(6.0, 1.0, 0.5))), b"zero")
+            .unwrap();
+        assert_eq!(Dataset::load(&dir).unwrap().entries.len(), 1);
+        rec.append(entry(1, None), b"one").unwrap();
+        // The same name twice, a path, a comma: refused, nothing written.
+        for file in ["p001.png", "sub/p9.png", "a,b.png", ""] {
+            let e = DatasetEntry {
+                file: file.into(),
+                ..entry(2, None)
+            };
+            assert!(rec.append(e, b"x").is_err(), "{file}");
+        }
+        drop(rec);
+        // A crash in the middle of a row: the cut row is dropped on resume.
+        let csv = dir.join(ENTRIES_FILE);
+        let mut text = std::fs::read_to_string(&csv).unwrap();
+        text.push_str("1000, 20");
+        std::fs::write(&csv, &text).unwrap();
+        let mut rec = DatasetAppender::open(&dir, &info, false).unwrap();
+        assert_eq!(rec.entries().len(), 2);
+        rec.append(entry(2, Some(Pose2::new(7.0, 1.0, 0.0))), b"two")
+            .unwrap();
+        let back = Dataset::load(&dir).unwrap();
+        assert_eq!(back.info, info);
+        assert_eq!(back.entries.len(), 3);
+        let t = back.entries[0].truth.unwrap();
+        assert!(
+            (t.x - 6.0).abs() < 1e-9 && (t.heading - 0.5).abs() < 1e-9,
+            "{t:?}"
+        );
+        // A row without a truth keeps its pose as the truth column.
+        let (t, p) = (back.entries[1].truth.unwrap(), back.entries[1].pose);
+        assert!(t.distance_to(&p) < 1e-9 && (t.heading - p.heading).abs() < 1e-9);
+        assert!((back.entries[2].pose.x - 1.0).abs() < 1e-9);
+        assert_eq!(std::fs::read(dir.join("p002.png")).unwrap(), b"two");
+        // Another camera, or a folder that is something else: refused.
+        let other = DatasetInfo {
+            geometry: ImageGeometry::cylindrical(360, 90, 1.2),
+            source: None,
+        };
+        let e = DatasetAppender::open(&dir, &other, true).unwrap_err();
+        assert!(e.to_string().contains("another camera"), "{e}");
+        let busy = temp("busy");
+        std::fs::write(busy.join("notes.txt"), b"x").unwrap();
+        let e = DatasetAppender::open(&busy, &info, true).unwrap_err();
+        assert!(e.to_string().contains("no data set"), "{e}");
+        std::fs::remove_dir_all(dir).unwrap();
+        std::fs::remove_dir_all(busy).unwrap();
     }
 }

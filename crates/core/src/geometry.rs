@@ -9,7 +9,7 @@ use std::f64::consts::TAU;
 use serde::{Deserialize, Serialize};
 
 use crate::angle::wrap_two_pi;
-use crate::Bearing;
+use crate::{Bearing, Gray};
 
 /// Which way the azimuth runs as the column grows.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
@@ -327,6 +327,40 @@ impl ImageGeometry {
             }
         }
         Ok(())
+    }
+
+    /// `image`, seen through this geometry, resampled into `to`, its azimuth
+    /// 0 at azimuth `turn` (radians) of `to`'s frame: a stitched panorama
+    /// that starts at its first view, into the robot's frame and a data
+    /// set's geometry. Pixels of `to` that this image does not see are 0.
+    pub fn reproject(
+        &self,
+        image: &Gray,
+        to: &ImageGeometry,
+        turn: f64,
+    ) -> Result<Gray, GeometryError> {
+        self.check_image_size(image.width(), image.height())?;
+        to.validate()?;
+        let around = !matches!(self, Self::Mirror { .. });
+        let (w, h) = to.size();
+        let mut pixels = vec![0u8; w as usize * h as usize];
+        for (i, p) in pixels.iter_mut().enumerate() {
+            let (x, y) = ((i % w as usize) as f64, (i / w as usize) as f64);
+            let Some(b) = to.pixel_to_bearing(x, y) else {
+                continue;
+            };
+            let from = Bearing::new(b.azimuth - turn, b.elevation);
+            let Some((sx, sy)) = self.bearing_to_pixel(&from) else {
+                continue;
+            };
+            let v = if around {
+                image.sample_around(sx, sy)
+            } else {
+                image.sample(sx, sy)
+            };
+            *p = v.map_or(0, |v| v.round().clamp(0.0, 255.0) as u8);
+        }
+        Ok(Gray::new(w, h, pixels).expect("the size of the geometry"))
     }
 
     /// Checks that an image of `width` x `height` pixels has this geometry.
@@ -648,5 +682,27 @@ mod tests {
                 prop_assert!(dx < 1e-6 && (by - y).abs() < 1e-6, "{x},{y} -> {bx},{by}");
             }
         }
+    }
+    #[test]
+    fn a_reprojected_panorama_turns_and_resizes() {
+        // A bright column at azimuth -90 degrees (a quarter turn right).
+        let from = ImageGeometry::cylindrical(360, 60, 1.0);
+        let mut pixels = vec![40u8; 360 * 60];
+        for row in pixels.chunks_mut(360) {
+            row[90] = 240;
+        }
+        let image = Gray::new(360, 60, pixels).unwrap();
+        let same = from.reproject(&image, &from, 0.0).unwrap();
+        assert_eq!(same, image);
+        // Turned by +30 degrees into a coarser panorama: at -60 degrees.
+        let to = ImageGeometry::cylindrical(180, 30, 1.0);
+        let out = to.reproject(&image, &to, 0.0).unwrap_err();
+        assert!(matches!(out, GeometryError::SizeMismatch { .. }));
+        let out = from.reproject(&image, &to, 30f64.to_radians()).unwrap();
+        let row: Vec<u8> = (0..180).map(|x| out.get(x, 15).unwrap()).collect();
+        let brightest = (0..180).max_by_key(|&x| row[x]).unwrap();
+        assert_eq!(brightest, 30, "{row:?}");
+        // Across the seam (column 359 next to column 0) nothing is lost.
+        assert!(row.iter().all(|&v| v >= 40));
     }
 }

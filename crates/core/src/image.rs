@@ -146,16 +146,37 @@ impl Gray {
             return None;
         }
         let x = x.clamp(0.0, w - 1.0);
-        let y = y.clamp(0.0, h - 1.0);
-        let (x0, y0) = (x.floor() as usize, y.floor() as usize);
+        let x0 = x.floor() as usize;
         let x1 = (x0 + 1).min(self.width as usize - 1);
+        Some(self.bilinear(x0, x1, (x - x0 as f64) as f32, y))
+    }
+
+    /// [`Gray::sample`] in an image whose columns go all around (a
+    /// panorama): x is taken modulo the width, the last column next to the
+    /// first; `None` above or below the rows.
+    pub fn sample_around(&self, x: f64, y: f64) -> Option<f32> {
+        let (w, h) = (f64::from(self.width), f64::from(self.height));
+        if !(x.is_finite() && y >= -0.5 && y <= h - 0.5) {
+            return None;
+        }
+        let x = x.rem_euclid(w);
+        let x0 = (x.floor() as usize).min(self.width as usize - 1);
+        let x1 = (x0 + 1) % self.width as usize;
+        Some(self.bilinear(x0, x1, (x - x0 as f64) as f32, y))
+    }
+
+    /// Bilinear between columns `x0` and `x1` (weight `fx` on `x1`) at row
+    /// `y`, clamped to the rows.
+    fn bilinear(&self, x0: usize, x1: usize, fx: f32, y: f64) -> f32 {
+        let y = y.clamp(0.0, f64::from(self.height) - 1.0);
+        let y0 = y.floor() as usize;
         let y1 = (y0 + 1).min(self.height as usize - 1);
-        let (fx, fy) = ((x - x0 as f64) as f32, (y - y0 as f64) as f32);
+        let fy = (y - y0 as f64) as f32;
         let w_ = self.width as usize;
         let p = |xx: usize, yy: usize| f32::from(self.data[yy * w_ + xx]);
         let top = p(x0, y0) * (1.0 - fx) + p(x1, y0) * fx;
         let bottom = p(x0, y1) * (1.0 - fx) + p(x1, y1) * fx;
-        Some(top * (1.0 - fy) + bottom * fy)
+        top * (1.0 - fy) + bottom * fy
     }
 
     /// The image scaled down by an integer factor (area average), for the

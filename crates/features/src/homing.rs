@@ -167,6 +167,7 @@ mod tests {
                     pose: Pose2::new(x, y, 0.0),
                     z: 1.0,
                     file: format!("{i}.png").into(),
+                    truth: None,
                 })
                 .collect(),
         }

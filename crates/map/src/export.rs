@@ -124,6 +124,16 @@ struct ExportPose {
     heading_deg: f64,
 }
 
+impl From<cataglyph_core::Pose2> for ExportPose {
+    fn from(q: cataglyph_core::Pose2) -> Self {
+        Self {
+            x: q.x,
+            y: q.y,
+            heading_deg: q.heading.to_degrees(),
+        }
+    }
+}
+
 #[derive(Serialize)]
 struct ExportFeature<'a> {
     azimuth_deg: f64,
@@ -143,6 +153,8 @@ struct ExportPlace<'a> {
     features: Vec<ExportFeature<'a>>,
     #[serde(skip_serializing_if = "Option::is_none")]
     strip: Option<ExportStrip>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    truth: Option<ExportPose>,
 }
 
 #[derive(Serialize)]
@@ -183,12 +195,9 @@ pub fn write_json(map: &Map, out: impl Write) -> Result<(), MapError> {
         .map(|p| ExportPlace {
             id: p.id,
             name: &p.name,
-            pose: p.pose.map(|q| ExportPose {
-                x: q.x,
-                y: q.y,
-                heading_deg: q.heading.to_degrees(),
-            }),
+            pose: p.pose.map(ExportPose::from),
             compass_deg: p.compass.map(f64::to_degrees),
+            truth: p.truth.map(ExportPose::from),
             image: p.image.as_deref(),
             features: p
                 .features

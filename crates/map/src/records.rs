@@ -38,6 +38,10 @@ pub struct NewPlace {
     pub features: Vec<Feature>,
     /// The panorama's compact appearance, for the image-difference compass.
     pub strip: Option<Strip>,
+    /// Where the place truly is, when it was recorded in a simulation whose
+    /// `pose` is odometry's (for evaluation and plots; the loop never
+    /// reads it).
+    pub truth: Option<Pose2>,
 }
 
 impl NewPlace {
@@ -50,6 +54,7 @@ impl NewPlace {
             image: None,
             features,
             strip: None,
+            truth: None,
         }
     }
 
@@ -68,6 +73,12 @@ impl NewPlace {
     /// The same place with its panorama's strip.
     pub fn with_strip(mut self, strip: Strip) -> Self {
         self.strip = Some(strip);
+        self
+    }
+
+    /// The same place with its true pose (a simulated recording).
+    pub fn with_truth(mut self, truth: Pose2) -> Self {
+        self.truth = Some(truth);
         self
     }
 
@@ -96,6 +107,9 @@ pub struct Place {
     /// Its panorama's compact appearance; `None` in maps made before strips
     /// were stored (schema version 1) and for places built without one.
     pub strip: Option<Strip>,
+    /// Its true pose, for a place recorded in a simulation (see
+    /// [`NewPlace::truth`]).
+    pub truth: Option<Pose2>,
 }
 
 impl Place {

@@ -73,6 +73,18 @@ CREATE TABLE vocabulary (
 );
 ";
 
+/// The table of true poses, made with a map's first place that has one (a
+/// simulated recording): optional, so that maps without it stay as they
+/// were, and readers that do not know it ignore it.
+pub(crate) const CREATE_TRUTHS: &str = "
+CREATE TABLE truths (
+    place INTEGER PRIMARY KEY REFERENCES places(id),
+    x REAL NOT NULL,
+    y REAL NOT NULL,
+    heading REAL NOT NULL
+);
+";
+
 /// Keys of the `meta` table.
 pub(crate) mod keys {
     pub const SCHEMA_VERSION: &str = "schema_version";

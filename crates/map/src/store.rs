@@ -192,6 +192,20 @@ impl MapWriter {
                 d
             ])?;
         }
+        if let Some(t) = &place.truth {
+            let (x, y, heading) = (
+                finite(t.x, "true x")?,
+                finite(t.y, "true y")?,
+                finite(t.heading, "true heading")?,
+            );
+            if !has_table(&self.conn, "truths")? {
+                self.conn.execute_batch(schema::CREATE_TRUTHS)?;
+            }
+            self.conn.execute(
+                "INSERT INTO truths (place, x, y, heading) VALUES (?1, ?2, ?3, ?4)",
+                params![id.0, x, y, heading],
+            )?;
+        }
         if let Some(strip) = &place.strip {
             let spec = strip.spec();
             self.conn.execute(
@@ -412,6 +426,7 @@ fn load(conn: &Connection, path: &Path, version: u32) -> Result<Map, MapError> {
             image: r.get(6)?,
             features: Vec::new(),
             strip: None,
+            truth: None,
         });
     }
     drop(rows);
@@ -425,11 +440,8 @@ fn load(conn: &Connection, path: &Path, version: u32) -> Result<Map, MapError> {
     while let Some(r) = rows.next()? {
         let place: i64 = r.get(0)?;
         let idx: i64 = r.get(1)?;
-        let owner = u32::try_from(place)
-            .ok()
-            .and_then(|p| index.get(&PlaceId(p)))
-            .ok_or_else(|| corrupt(format!("a feature of place {place}, which does not exist")))?;
-        let list = &mut places[*owner].features;
+        let owner = owner(&index, place, "a feature", &corrupt)?;
+        let list = &mut places[owner].features;
         if idx != list.len() as i64 {
             return Err(corrupt(format!(
                 "place {place} has a gap in its features at {idx}"
@@ -475,6 +487,7 @@ fn load(conn: &Connection, path: &Path, version: u32) -> Result<Map, MapError> {
     if version >= schema::STRIPS_SINCE {
         load_strips(conn, &index, &mut places, &corrupt)?;
     }
+    load_truths(conn, &index, &mut places, &corrupt)?;
 
     let mut stmt = conn.prepare("SELECT a, b, weight FROM edges ORDER BY a, b")?;
     let mut rows = stmt.query([])?;
@@ -550,10 +563,7 @@ fn load_strips(
     let mut rows = stmt.query([])?;
     while let Some(r) = rows.next()? {
         let place: i64 = r.get(0)?;
-        let owner = u32::try_from(place)
-            .ok()
-            .and_then(|p| index.get(&PlaceId(p)))
-            .ok_or_else(|| corrupt(format!("a strip of place {place}, which does not exist")))?;
+        let owner = owner(index, place, "a strip", corrupt)?;
         let (columns, rows_): (i64, i64) = (r.get(1)?, r.get(2)?);
         let dims = u32::try_from(columns).ok().zip(u32::try_from(rows_).ok());
         let (columns, rows_) = dims
@@ -570,7 +580,55 @@ fn load_strips(
             .map_err(|_| corrupt(format!("the strip of place {place} is not a blob")))?;
         let strip = Strip::from_bytes(spec, cells)
             .map_err(|e| corrupt(format!("the strip of place {place}: {e}")))?;
-        places[*owner].strip = Some(strip);
+        places[owner].strip = Some(strip);
+    }
+    Ok(())
+}
+
+/// The index of the place `place` that a row of `what` belongs to.
+fn owner(
+    index: &HashMap<PlaceId, usize>,
+    place: i64,
+    what: &str,
+    corrupt: &dyn Fn(String) -> MapError,
+) -> Result<usize, MapError> {
+    u32::try_from(place)
+        .ok()
+        .and_then(|p| index.get(&PlaceId(p)).copied())
+        .ok_or_else(|| corrupt(format!("{what} of place {place}, which does not exist")))
+}
+
+/// Whether the map has the table `name`.
+fn has_table(conn: &Connection, name: &str) -> Result<bool, MapError> {
+    Ok(conn.query_row(
+        "SELECT count(*) > 0 FROM sqlite_master WHERE type = 'table' AND name = ?1",
+        [name],
+        |r| r.get(0),
+    )?)
+}
+
+/// The true poses of the optional `truths` table, if the map has one.
+fn load_truths(
+    conn: &Connection,
+    index: &HashMap<PlaceId, usize>,
+    places: &mut [Place],
+    corrupt: &dyn Fn(String) -> MapError,
+) -> Result<(), MapError> {
+    if !has_table(conn, "truths")? {
+        return Ok(());
+    }
+    let mut stmt = conn.prepare("SELECT place, x, y, heading FROM truths ORDER BY place")?;
+    let mut rows = stmt.query([])?;
+    while let Some(r) = rows.next()? {
+        let place: i64 = r.get(0)?;
+        let owner = owner(index, place, "a true pose", corrupt)?;
+        let (x, y, heading): (f64, f64, f64) = (r.get(1)?, r.get(2)?, r.get(3)?);
+        if !(x.is_finite() && y.is_finite() && heading.is_finite()) {
+            return Err(corrupt(format!(
+                "the true pose of place {place} is not finite"
+            )));
+        }
+        places[owner].truth = Some(Pose2::new(x, y, heading));
     }
     Ok(())
 }

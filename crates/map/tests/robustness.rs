@@ -498,3 +498,41 @@ fn a_damaged_schema_is_reported_on_one_line() {
     assert_eq!(e.to_string().lines().count(), 1, "{e}");
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+#[test]
+fn true_poses_read_back_and_a_map_without_them_has_no_table() {
+    let dir = scratch("truths");
+    // Without true poses: no `truths` table, so such maps stay as they were.
+    let plain = dir.join("plain.sqlite");
+    write_map(&plain, 3);
+    let conn = rusqlite::Connection::open(&plain).unwrap();
+    let tables: i64 = conn
+        .query_row(
+            "SELECT count(*) FROM sqlite_master WHERE name = 'truths'",
+            [],
+            |r| r.get(0),
+        )
+        .unwrap();
+    assert_eq!(tables, 0);
+    assert!(Map::open(&plain)
+        .unwrap()
+        .places()
+        .iter()
+        .all(|p| p.truth.is_none()));
+    // With them (a simulated recording): each place keeps its own.
+    let path = dir.join("recorded.sqlite");
+    let mut rng = ChaCha8Rng::seed_from_u64(3);
+    let mut w =
+        MapWriter::create(&path, &Provenance::new("mser", serde_json::Value::Null)).unwrap();
+    let truth = Pose2::new(6.25, 1.5, 1.0);
+    w.add_place(&place(&mut rng, 0).with_truth(truth)).unwrap();
+    w.add_place(&place(&mut rng, 1)).unwrap();
+    let bad = place(&mut rng, 2).with_truth(Pose2::new(f64::NAN, 0.0, 0.0));
+    assert!(matches!(w.add_place(&bad), Err(MapError::Invalid(_))));
+    w.finish().unwrap();
+    let map = Map::open(&path).unwrap();
+    assert_eq!(map.places().len(), 2);
+    assert_eq!(map.places()[0].truth, Some(truth));
+    assert_eq!(map.places()[1].truth, None);
+    std::fs::remove_dir_all(&dir).unwrap();
+}

@@ -39,7 +39,7 @@ pub use navigator::{
 };
 pub use places::{NavMap, NavPlace};
 pub use source::{Observation, PanoramaSource, PanoramicCamera};
-pub use sweep::SweepSource;
+pub use sweep::{sweep_geometry, SweepSource, SWEEP_PANORAMA_WIDTH};
 
 /// The examples of the crate's README, run as doctests.
 #[cfg(doctest)]

@@ -28,6 +28,14 @@ pub trait PanoramaSource: Send {
     /// `describe` asks for SIFT descriptors (localisation needs them, homing
     /// does not). A frame without content is [`NavError::Blind`].
     fn acquire(&mut self, describe: bool) -> BoxFuture<'_, Result<Observation, NavError>>;
+
+    /// Takes a panorama where the robot stands as an image (grey), seen
+    /// through [`PanoramaSource::geometry`] with azimuth 0 on the robot's
+    /// forward axis: what a recorded data set stores.
+    fn image(&mut self) -> BoxFuture<'_, Result<Gray, NavError>>;
+
+    /// The geometry of [`PanoramaSource::image`]'s panoramas.
+    fn geometry(&self) -> ImageGeometry;
 }
 
 /// Frames whose pixel values all lie within this many grey levels of each
@@ -100,11 +108,37 @@ impl PanoramicCamera {
     }
 }
 
+impl PanoramicCamera {
+    /// The next frame as a grey panorama of the geometry's size.
+    async fn panorama(&mut self) -> Result<Gray, NavError> {
+        let frame = self.camera.capture().await?;
+        let (w, h) = self.geometry.size();
+        if (frame.width, frame.height) != (w, h) {
+            return Err(BlindFrame::Size {
+                sequence: frame.sequence,
+                width: frame.width,
+                height: frame.height,
+                expected_width: w,
+                expected_height: h,
+            }
+            .into());
+        }
+        frame_to_gray(&frame)
+    }
+}
+
 impl PanoramaSource for PanoramicCamera {
+    fn image(&mut self) -> BoxFuture<'_, Result<Gray, NavError>> {
+        Box::pin(self.panorama())
+    }
+
+    fn geometry(&self) -> ImageGeometry {
+        self.geometry.clone()
+    }
+
     fn acquire(&mut self, describe: bool) -> BoxFuture<'_, Result<Observation, NavError>> {
         Box::pin(async move {
-            let frame = self.camera.capture().await?;
-            let image = frame_to_gray(&frame)?;
+            let image = self.panorama().await?;
             let extractor = Extractor {
                 descriptors: describe,
                 ..self.extractor

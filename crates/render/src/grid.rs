@@ -133,6 +133,7 @@ pub fn render_grid(
                 pose,
                 z: spec.camera_height,
                 file,
+                truth: None,
             })
         })
         .collect::<Result<Vec<_>, GridError>>()?;

@@ -288,29 +288,18 @@ impl SimPanTilt {
                 "pan-tilt limits {l:?}: each range must be ordered, tilts within +-90 degrees"
             )));
         }
-        let k = config.intrinsics;
-        k.validate()
-            .map_err(|e| SimRobotError::Config(format!("invalid intrinsics: {e}")))?;
-        check_height(&scene, config.camera_height)?;
         let head: Head = Arc::new(Mutex::new((
             0f64.clamp(l.pan_min, l.pan_max),
             0f64.clamp(l.tilt_min, l.tilt_max),
         )));
-        let black = BlackFrames::default();
-        black.set(config.black_frames);
-        let camera = SimPinholeCamera {
-            scene,
-            pose,
-            intrinsics: k,
-            camera_height: config.camera_height,
-            supersample: config.supersample,
-            head: head.clone(),
-            black,
-            sequence: 0,
-        };
+        let h = head.clone();
+        let camera = SimPinholeCamera::on(scene, pose, Arc::new(move || *lock(&h)), &config)?;
         Ok((SimPanTilt { limits: l, head }, camera))
     }
 }
+
+/// Where a pan-tilt unit points: pan and tilt, radians.
+pub type HeadSource = Arc<dyn Fn() -> (f64, f64) + Send + Sync>;
 
 impl PanTilt for SimPanTilt {
     fn limits(&self) -> PanTiltLimits {
@@ -359,7 +348,7 @@ pub struct SimPinholeCamera {
     intrinsics: Pinhole,
     camera_height: f64,
     supersample: Supersample,
-    head: Head,
+    head: HeadSource,
     black: BlackFrames,
     sequence: u64,
 }
@@ -376,6 +365,33 @@ impl std::fmt::Debug for SimPinholeCamera {
 }
 
 impl SimPinholeCamera {
+    /// The pinhole camera of `config` on a pan-tilt unit that points where
+    /// `head` says (the protocol simulator of the PTU-46, say), in `scene`,
+    /// on the robot whose true pose `pose` gives.
+    pub fn on(
+        scene: Arc<Scene>,
+        pose: PoseSource,
+        head: HeadSource,
+        config: &PanTiltCameraConfig,
+    ) -> Result<Self, SimRobotError> {
+        let k = config.intrinsics;
+        k.validate()
+            .map_err(|e| SimRobotError::Config(format!("invalid intrinsics: {e}")))?;
+        check_height(&scene, config.camera_height)?;
+        let black = BlackFrames::default();
+        black.set(config.black_frames);
+        Ok(SimPinholeCamera {
+            scene,
+            pose,
+            intrinsics: k,
+            camera_height: config.camera_height,
+            supersample: config.supersample,
+            head,
+            black,
+            sequence: 0,
+        })
+    }
+
     /// Its intrinsics.
     pub fn intrinsics(&self) -> Pinhole {
         self.intrinsics
@@ -400,7 +416,7 @@ impl Camera for SimPinholeCamera {
                 None
             } else {
                 let pose = (self.pose)();
-                let (pan, tilt) = *lock(&self.head);
+                let (pan, tilt) = (self.head)();
                 let img = self
                     .scene
                     .render_pinhole(&pose, self.camera_height, pan, tilt, &k, self.supersample)

@@ -46,8 +46,8 @@ use cataglyph_core::Pose2;
 
 pub use base::SimRobot;
 pub use camera::{
-    BlackFrames, PanTiltCameraConfig, PanoramaCameraConfig, SimPanTilt, SimPanoramaCamera,
-    SimPinholeCamera, PTU46_LIMITS,
+    BlackFrames, HeadSource, PanTiltCameraConfig, PanoramaCameraConfig, SimPanTilt,
+    SimPanoramaCamera, SimPinholeCamera, PTU46_LIMITS,
 };
 /// The compass faults of [`CompassNoise::faults`], from `cataglyph-robot-api`.
 pub use cataglyph_robot_api::compass::{CompassFault, CompassFaults};
