@@ -12,7 +12,7 @@ SUDO := $(shell [ "$$(id -u)" -eq 0 ] || echo sudo)
 CARGO ?= cargo
 JOBS ?= 2
 
-.PHONY: run test deps test-deps build bench fmt clippy check-maps eval-navigation eval-catchment eval-compass eval-record
+.PHONY: run test deps test-deps build bench fmt clippy check-maps eval-navigation eval-catchment eval-compass eval-record docs-log
 
 # $(call apt-install,PACKAGES,EXTRA_FLAGS): installs those not installed yet.
 define apt-install
@@ -68,6 +68,10 @@ eval-compass: test-deps
 # Maps the robot records itself (issue 16): the lab's route recorded by the
 # simulated robot and through the P2OS driver with the PTU sweep, each map
 # navigated between its places (about 20 minutes).
+# The figures of docs/robot.md's "Watching a run" (a logged run of make run's).
+docs-log: build
+	scripts/log-figures.sh
+
 eval-record: test-deps
 	$(CARGO) test -j$(JOBS) --release --test recorded_maps -- --ignored --nocapture --test-threads 1
 

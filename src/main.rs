@@ -5,6 +5,7 @@ mod compass;
 mod eval;
 mod features;
 mod localize;
+mod log;
 mod map;
 mod navigate;
 mod panorama;
@@ -71,6 +72,10 @@ enum Command {
     /// Panoramas: stitch a rotating camera's images, unwrap mirror images.
     #[command(subcommand)]
     Panorama(panorama::PanoramaCommand),
+    /// Logs of runs (MCAP, from `navigate --record`): what one holds, its
+    /// navigation plot, its panoramas.
+    #[command(subcommand)]
+    Log(log::LogCommand),
 }
 
 fn main() -> ExitCode {
@@ -130,6 +135,7 @@ fn main() -> ExitCode {
         Command::Robot(cmd) => robot::run(cmd),
         Command::Ptu(cmd) => ptu::run(cmd),
         Command::Panorama(cmd) => panorama::run(cmd),
+        Command::Log(cmd) => log::run(cmd),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

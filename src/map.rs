@@ -24,7 +24,7 @@ pub enum MapCommand {
     /// every metre and at each waypoint, with the pose from odometry.
     ///
     /// Example: cataglyph map record --robot sim:robot-lab --start 6.3,1.1,90 --route route.txt --out lab-record/
-    Record(crate::record::RecordArgs),
+    Record(Box<crate::record::RecordArgs>),
     /// What a map holds: places, features, edges, vocabulary, how it was made.
     ///
     /// Example: cataglyph map info maps/lab.sqlite --json
@@ -96,7 +96,7 @@ pub struct BuildArgs {
 pub fn run(cmd: MapCommand) -> Result<()> {
     match cmd {
         MapCommand::Build(args) => build(&args),
-        MapCommand::Record(args) => crate::record::run(args),
+        MapCommand::Record(args) => crate::record::run(*args),
         MapCommand::Info { map, json } => {
             let summary = MapSummary::of(&Map::open(&map)?);
             if json {

@@ -8,6 +8,7 @@ use std::time::Duration;
 
 use anyhow::{bail, Context, Result};
 use cataglyph_app::navigate::{progress_line, Hardware, Job, RobotSpec, Session, SimNoise};
+use cataglyph_app::runlog::{LogSpec, DEFAULT_LIVE};
 use cataglyph_core::Pose2;
 use cataglyph_homing::ElevationBand;
 use cataglyph_localize::LandmarkSource;
@@ -85,6 +86,18 @@ pub struct NavigateArgs {
     /// Draw the map's places, the graph, the path and the trajectory (SVG).
     #[arg(long)]
     plot: Option<PathBuf>,
+    /// Log the run to an MCAP file: each panorama with its features (the
+    /// matched ones marked), the poses, the driven and planned paths, the
+    /// place graph, the home vectors and the events, in Foxglove's schemas
+    /// (open it in Foxglove; `cataglyph log info|plot`).
+    #[arg(long, value_name = "FILE")]
+    record: Option<PathBuf>,
+    /// Serve the same channels live over the Foxglove WebSocket protocol
+    /// while the robot runs (default address 127.0.0.1:8765): connect the
+    /// Foxglove app to ws://ADDR. A slow viewer loses messages, never the
+    /// robot's time.
+    #[arg(long, value_name = "ADDR", num_args = 0..=1, default_missing_value = DEFAULT_LIVE)]
+    live: Option<String>,
     /// Print the summary as JSON instead of text.
     #[arg(long)]
     json: bool,
@@ -163,6 +176,10 @@ pub fn run(args: NavigateArgs) -> Result<()> {
             odometry: !args.no_odometry_noise,
         },
         seed: args.seed,
+        log: LogSpec {
+            record: args.record.clone(),
+            live: args.live.clone(),
+        },
     };
     let runtime = tokio::runtime::Builder::new_multi_thread()
         .worker_threads(2)
@@ -170,7 +187,7 @@ pub fn run(args: NavigateArgs) -> Result<()> {
         .build()
         .context("starting the runtime")?;
     let json = args.json;
-    let printer: Observer<'static> = Box::new(move |e| {
+    let printer: Observer<'static> = cataglyph_nav::on_events(move |e| {
         if let Some(line) = progress_line(e) {
             // With --json, stdout is the summary's alone.
             if json {
@@ -186,6 +203,9 @@ pub fn run(args: NavigateArgs) -> Result<()> {
     }
     if let Some(path) = &args.plot {
         session.plot(path, &outcome)?;
+    }
+    if let Some(log) = &outcome.log {
+        eprintln!("{log}");
     }
     let summary = session.summary(&outcome);
     if args.json {

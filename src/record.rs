@@ -10,6 +10,7 @@ use std::path::PathBuf;
 use anyhow::{bail, Context, Result};
 use cataglyph_app::navigate::{RobotSpec, SimNoise};
 use cataglyph_app::record::{record, Key, RecordEvent, RecordJob, Route};
+use cataglyph_app::runlog::{LogSpec, DEFAULT_LIVE};
 use cataglyph_core::dataset::DatasetInfo;
 use cataglyph_core::Pose2;
 use cataglyph_nav::motion::DriveConfig;
@@ -70,6 +71,15 @@ pub struct RecordArgs {
     /// Seed of the simulation's noise.
     #[arg(long, default_value_t = 1)]
     seed: u64,
+    /// Log the recording to an MCAP file: each place's panorama, the poses,
+    /// the driven path and the events (open it in Foxglove; `cataglyph log
+    /// info`).
+    #[arg(long, value_name = "FILE")]
+    record: Option<PathBuf>,
+    /// Serve the same channels live over the Foxglove WebSocket protocol
+    /// (default address 127.0.0.1:8765).
+    #[arg(long, value_name = "ADDR", num_args = 0..=1, default_missing_value = DEFAULT_LIVE)]
+    live: Option<String>,
 }
 
 pub fn run(args: RecordArgs) -> Result<()> {
@@ -109,6 +119,10 @@ pub fn run(args: RecordArgs) -> Result<()> {
             speed: args.speed,
             ..DriveConfig::default()
         },
+        log: LogSpec {
+            record: args.record.clone(),
+            live: args.live.clone(),
+        },
         ..RecordJob::new(args.out.clone())
     };
     let runtime = crate::robot::runtime()?;
@@ -130,6 +144,9 @@ pub fn run(args: RecordArgs) -> Result<()> {
     let result = runtime.block_on(record(&job, keys, &mut printer));
     drop(terminal);
     let recorded = result?;
+    if let Some(log) = &recorded.log {
+        eprintln!("{log}");
+    }
     println!(
         "{}: {} places ({} recorded now); build the map with: cataglyph map build --dataset {} --out MAP.sqlite --edges route",
         recorded.dir.display(),

@@ -89,7 +89,9 @@ fn navigate_between_places(map: &Path, robot: RobotSpec, n: usize) -> usize {
             seed: runs as u64 + 1,
             ..Job::new(b.id)
         };
-        let outcome = rt.block_on(session.run(&job, Box::new(|_| {}))).unwrap();
+        let outcome = rt
+            .block_on(session.run(&job, cataglyph_nav::on_events(|_| {})))
+            .unwrap();
         let summary = session.summary(&outcome);
         let d = summary.final_distance_m.unwrap();
         let ok = summary.reached && d <= 0.3;

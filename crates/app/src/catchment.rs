@@ -281,7 +281,7 @@ pub fn measure(
             options
                 .places
                 .as_ref()
-                .map_or(true, |ids| ids.contains(&p.id))
+                .is_none_or(|ids| ids.contains(&p.id))
         })
         .filter_map(|p| Some((p.id, p.pose?, p.name.clone())))
         .collect();

@@ -9,6 +9,8 @@
 //!   fused) against the truth on rendered queries.
 //! - [`mapbuild`]: a place-signature map from a data set of panoramas.
 //! - [`world`]: worlds by name or file, their scenes, work on N threads.
+//! - [`runlog`]: a run as an MCAP log and a live Foxglove stream, and read
+//!   back.
 //! - [`plot`]: SVG plots of homing runs, navigation runs and home-vector fields.
 #![deny(missing_docs)]
 
@@ -19,6 +21,7 @@ pub mod mapbuild;
 pub mod navigate;
 pub mod plot;
 pub mod record;
+pub mod runlog;
 pub mod world;
 
 /// The examples of the crate's README, run as doctests.

@@ -13,7 +13,7 @@
 //!     ..Job::new(session.resolve("3_8")?)
 //! };
 //! let runtime = tokio::runtime::Runtime::new()?;
-//! let outcome = runtime.block_on(session.run(&job, Box::new(|_| {})))?;
+//! let outcome = runtime.block_on(session.run(&job, cataglyph_nav::on_events(|_| {})))?;
 //! println!("{:?}", session.summary(&outcome).final_distance_m);
 //! # Ok(()) }
 //! ```
@@ -28,7 +28,7 @@ use cataglyph_core::{PlaceId, Pose2, StripSpec};
 use cataglyph_features::Extractor;
 use cataglyph_localize::RecognizerConfig;
 use cataglyph_map::Map;
-use cataglyph_nav::navigator::{HeadingChange, Observer};
+use cataglyph_nav::navigator::{HeadingChange, Observer, View, Watch};
 use cataglyph_nav::{
     MapCamera, NavConfig, NavEvent, NavFailure, NavMap, NavReport, Navigator, PanoramaSource,
     PanoramicCamera, Robot, SweepSource,
@@ -47,7 +47,7 @@ use cataglyph_sim::{
 };
 use serde::Serialize;
 
-use crate::plot::{navigation_svg, NavigationPlot};
+use crate::runlog::{draw_run, wall_clock, Clock, LogReport, LogSpec, Logging, Probe, RunInfo};
 use crate::world::{load_world, scene_of};
 
 /// Which robot runs the loop.
@@ -158,6 +158,8 @@ pub struct Job {
     pub noise: SimNoise,
     /// The seed of the simulation's noise (the loop's is `NavConfig::seed`).
     pub seed: u64,
+    /// Where the run is logged (an MCAP file, a live Foxglove server).
+    pub log: LogSpec,
 }
 
 impl Job {
@@ -173,6 +175,7 @@ impl Job {
             start: None,
             noise: SimNoise::default(),
             seed: 1,
+            log: LogSpec::default(),
         }
     }
 }
@@ -212,6 +215,8 @@ pub struct Outcome {
     pub truth: Option<Pose2>,
     /// The world of a simulated run.
     pub world: Option<World>,
+    /// What the run's log came to, when it was logged.
+    pub log: Option<LogReport>,
 }
 
 impl Outcome {
@@ -377,12 +382,28 @@ impl Session {
     /// on Ctrl-C), and shuts the robot down. `observer` sees every event.
     pub async fn run(&self, job: &Job, observer: Observer<'static>) -> Result<Outcome> {
         self.check(job)?;
+        let logging = Logging::start(&job.log).await?;
+        self.run_logged(job, observer, logging).await
+    }
+
+    /// [`Session::run`] logging to `logging` (started by the caller, who may
+    /// want its live server's address first) instead of `job.log`.
+    pub async fn run_logged(
+        &self,
+        job: &Job,
+        observer: Observer<'static>,
+        logging: Option<Logging>,
+    ) -> Result<Outcome> {
+        self.check(job)?;
         match &job.robot {
-            RobotSpec::Sim { world } => self.run_sim(job, world.as_deref(), observer).await,
-            RobotSpec::SimP2os { world } => {
-                self.run_sim_p2os(job, world.as_deref(), observer).await
+            RobotSpec::Sim { world } => {
+                self.run_sim(job, world.as_deref(), observer, logging).await
             }
-            RobotSpec::P2os { device } => self.run_robot(job, device, observer).await,
+            RobotSpec::SimP2os { world } => {
+                self.run_sim_p2os(job, world.as_deref(), observer, logging)
+                    .await
+            }
+            RobotSpec::P2os { device } => self.run_robot(job, device, observer, logging).await,
         }
     }
 
@@ -445,10 +466,26 @@ impl Session {
         job: &Job,
         world: Option<&str>,
         observer: Observer<'static>,
+        logging: Option<Logging>,
     ) -> Result<Outcome> {
+        let name = self.world_name(world);
         let (world, dir) = self.sim_world(world)?;
         let robot = self.sim_robot(&world, job)?;
         let mut source = self.sim_camera(&world, dir.as_deref(), robot.truth_source())?;
+        let observer = match &logging {
+            Some(l) => {
+                let (r, o, t) = (robot.clone(), robot.clone(), robot.clone());
+                let clock: Clock = Arc::new(move || nanos(r.now()));
+                let odometry: Probe = Box::new(move || o.state().pose);
+                let truth: Probe = Box::new(move || t.truth());
+                let info = self.run_info(job, "sim", name);
+                cataglyph_nav::both(
+                    observer,
+                    Box::new(l.watcher(info, clock, odometry, Some(truth))),
+                )
+            }
+            None => observer,
+        };
         let result = self.navigate(job, &robot, &mut source, observer).await;
         Ok(Outcome {
             goal: job.goal,
@@ -456,6 +493,7 @@ impl Session {
             trajectory: robot.trajectory(),
             truth: Some(robot.truth()),
             world: Some(world),
+            log: logging.map(Logging::finish).transpose()?,
         })
     }
 
@@ -464,7 +502,9 @@ impl Session {
         job: &Job,
         world: Option<&str>,
         observer: Observer<'static>,
+        logging: Option<Logging>,
     ) -> Result<Outcome> {
+        let name = self.world_name(world);
         let (world, dir) = self.sim_world(world)?;
         let sim = PioneerSim::new(PioneerSimConfig {
             start: self.start_pose(job.start)?,
@@ -479,7 +519,24 @@ impl Session {
         let mut source = self.sim_camera(&world, dir.as_deref(), truth.clone())?;
         let probe = truth.clone();
         let (trajectory, observer) = recording(observer, move || probe());
-        let result = self.navigate(job, &robot, &mut source, observer).await;
+        let robot = Arc::new(robot);
+        let observer = match &logging {
+            Some(l) => {
+                let (h, r, t) = (handle.clone(), robot.clone(), truth.clone());
+                let clock: Clock = Arc::new(move || nanos(h.now()));
+                let odometry: Probe = Box::new(move || r.state().pose);
+                let truth: Probe = Box::new(move || t());
+                let info = self.run_info(job, "sim-p2os", name);
+                cataglyph_nav::both(
+                    observer,
+                    Box::new(l.watcher(info, clock, odometry, Some(truth))),
+                )
+            }
+            None => observer,
+        };
+        let result = self
+            .navigate(job, robot.as_ref(), &mut source, observer)
+            .await;
         let _ = robot.shutdown().await;
         // What the simulator decoded: the robot must come to rest.
         let mut rest = None;
@@ -508,6 +565,7 @@ impl Session {
             trajectory,
             truth: Some(end),
             world: Some(world),
+            log: logging.map(Logging::finish).transpose()?,
         })
     }
 
@@ -516,6 +574,7 @@ impl Session {
         job: &Job,
         device: &str,
         observer: Observer<'static>,
+        logging: Option<Logging>,
     ) -> Result<Outcome> {
         let lens = Lens::of(&job.hardware, || self.geometry())?;
         let robot = Arc::new(connect(device).await?);
@@ -528,6 +587,18 @@ impl Session {
         .await?;
         let r = robot.clone();
         let (trajectory, observer) = recording(observer, move || r.state().pose);
+        let observer = match &logging {
+            Some(l) => {
+                let r = robot.clone();
+                let odometry: Probe = Box::new(move || r.state().pose);
+                let info = self.run_info(job, device, None);
+                cataglyph_nav::both(
+                    observer,
+                    Box::new(l.watcher(info, wall_clock(), odometry, None)),
+                )
+            }
+            None => observer,
+        };
         let result = self
             .navigate(job, robot.as_ref(), source.as_mut(), observer)
             .await;
@@ -539,6 +610,7 @@ impl Session {
             trajectory,
             truth: None,
             world: None,
+            log: logging.map(Logging::finish).transpose()?,
         })
     }
 
@@ -575,6 +647,24 @@ impl Session {
         place.truth.or(place.pose)
     }
 
+    /// The name of the world a simulated run asks for (`name`), else the
+    /// map's.
+    fn world_name(&self, name: Option<&str>) -> Option<String> {
+        name.or(self.camera.rendered_world()).map(str::to_string)
+    }
+
+    /// The description of `job` for its log.
+    fn run_info(&self, job: &Job, robot: &str, world: Option<String>) -> RunInfo {
+        RunInfo::of(
+            self.map.path(),
+            &self.places,
+            self.name(job.goal),
+            robot,
+            world,
+            |p| self.world_pose(p.id),
+        )
+    }
+
     /// The name of the place `id`.
     pub fn name(&self, id: PlaceId) -> &str {
         self.places.place(id).map(|p| p.name.as_str()).unwrap_or("")
@@ -604,29 +694,15 @@ impl Session {
     /// Draws the map's places, the graph, the last planned path and the driven
     /// trajectory of `outcome` (SVG) to `path`.
     pub fn plot(&self, path: &Path, outcome: &Outcome) -> Result<()> {
-        let nav_map = &self.places;
         let report = outcome.report();
-        let places: Vec<(String, f64, f64)> = nav_map
-            .places()
-            .iter()
-            .filter_map(|p| self.world_pose(p.id).map(|q| (p.name.clone(), q.x, q.y)))
-            .collect();
-        let index = |name: &str| places.iter().position(|p| p.0 == name);
-        let edges = nav_map
-            .places()
-            .iter()
-            .flat_map(|p| {
-                nav_map
-                    .neighbours(p.id)
-                    .into_iter()
-                    .filter(move |&q| q > p.id)
-                    .map(move |q| (p.id, q))
-            })
-            .filter_map(|(a, b)| {
-                let (a, b) = (nav_map.place(a)?, nav_map.place(b)?);
-                Some((index(&a.name)?, index(&b.name)?))
-            })
-            .collect();
+        let info = RunInfo::of(
+            self.map.path(),
+            &self.places,
+            self.name(outcome.goal),
+            "",
+            None,
+            |p| self.world_pose(p.id),
+        );
         let planned = report
             .events
             .iter()
@@ -636,26 +712,21 @@ impl Session {
                 _ => None,
             })
             .unwrap_or_default();
-        let goal_name = self.name(outcome.goal);
-        let data = NavigationPlot {
-            title: format!(
-                "navigation to {goal_name}: {}",
-                if report.reached {
-                    "reached"
-                } else {
-                    "not reached"
-                }
-            ),
-            world: outcome.world.as_ref(),
-            places: &places,
-            edges,
-            path: planned.iter().filter_map(|n| index(n)).collect(),
-            goal: index(goal_name),
-            trajectory: outcome.trajectory.iter().map(|p| (p.x, p.y)).collect(),
-        };
-        navigation_svg(path, &data)?;
-        Ok(())
+        let trajectory: Vec<(f64, f64)> = outcome.trajectory.iter().map(|p| (p.x, p.y)).collect();
+        draw_run(
+            path,
+            &info,
+            &planned,
+            report.reached,
+            outcome.world.as_ref(),
+            &trajectory,
+        )
     }
+}
+
+/// Nanoseconds of a simulated clock.
+pub(crate) fn nanos(d: Duration) -> u64 {
+    u64::try_from(d.as_nanos()).unwrap_or(u64::MAX)
 }
 
 /// The simulated robot's settings for `noise` and `seed`.
@@ -804,18 +875,36 @@ pub fn sweep_plan(width: u32, focal: f64) -> SweepPlan {
 }
 
 /// An observer that records `pose()` after every step, then passes the event
-/// on to `inner`.
+/// (and every view) on to `inner`.
 fn recording(
-    mut inner: Observer<'static>,
+    inner: Observer<'static>,
     pose: impl Fn() -> Pose2 + Send + 'static,
 ) -> (Arc<Mutex<Vec<Pose2>>>, Observer<'static>) {
-    let trajectory = Arc::new(Mutex::new(vec![pose()]));
-    let t = trajectory.clone();
-    let observer: Observer<'static> = Box::new(move |e| {
-        if matches!(e, NavEvent::Step { .. }) {
-            t.lock().expect("trajectory").push(pose());
+    struct Recording<P> {
+        inner: Observer<'static>,
+        pose: P,
+        trajectory: Arc<Mutex<Vec<Pose2>>>,
+    }
+    impl<P: Fn() -> Pose2 + Send> Watch for Recording<P> {
+        fn event(&mut self, e: &NavEvent) {
+            if matches!(e, NavEvent::Step { .. }) {
+                self.trajectory
+                    .lock()
+                    .expect("trajectory")
+                    .push((self.pose)());
+            }
+            self.inner.event(e);
         }
-        inner(e);
+
+        fn view(&mut self, view: &View<'_>) {
+            self.inner.view(view);
+        }
+    }
+    let trajectory = Arc::new(Mutex::new(vec![pose()]));
+    let observer = Box::new(Recording {
+        inner,
+        pose,
+        trajectory: trajectory.clone(),
     });
     (trajectory, observer)
 }

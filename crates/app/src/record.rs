@@ -57,8 +57,9 @@ use serde::{Deserialize, Serialize};
 use tokio::sync::mpsc;
 
 use crate::navigate::{
-    connect, robot_source, sim_robot_config, sweep_plan, Hardware, Lens, RobotSpec, SimNoise,
+    connect, nanos, robot_source, sim_robot_config, sweep_plan, Hardware, Lens, RobotSpec, SimNoise,
 };
+use crate::runlog::{wall_clock, LogReport, LogSpec, Logging, RunLog};
 use crate::world::{load_world, scene_of};
 
 /// The recording's own file beside the data set: how it was begun, so that
@@ -181,6 +182,8 @@ pub struct RecordJob {
     pub seed: u64,
     /// How the base drives.
     pub drive: DriveConfig,
+    /// Where the recording is logged (an MCAP file, a live Foxglove server).
+    pub log: LogSpec,
 }
 
 impl RecordJob {
@@ -199,6 +202,7 @@ impl RecordJob {
             noise: SimNoise::default(),
             seed: 1,
             drive: DriveConfig::default(),
+            log: LogSpec::default(),
         }
     }
 }
@@ -223,7 +227,8 @@ pub enum Key {
 }
 
 /// What happened during a recording, for the user.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, Serialize)]
+#[serde(tag = "event", rename_all = "snake_case")]
 pub enum RecordEvent {
     /// The recording began: a new one, or one continued with `places`
     /// places so far.
@@ -238,6 +243,8 @@ pub enum RecordEvent {
     Place {
         /// Its name.
         name: String,
+        /// Its panorama, in the data set's folder.
+        image: PathBuf,
         /// Its pose in the data set's frame (odometry).
         pose: Pose2,
         /// Places in the data set now.
@@ -286,6 +293,7 @@ impl std::fmt::Display for RecordEvent {
                 name,
                 pose: p,
                 places,
+                ..
             } => {
                 write!(f, "place {name} at {} ({places} so far)", pose(p))
             }
@@ -312,6 +320,8 @@ pub struct Recorded {
     pub places: usize,
     /// Places this run added.
     pub added: usize,
+    /// What the recording's log came to, when it was logged.
+    pub log: Option<LogReport>,
 }
 
 /// Records `job`: sets up its robot and camera, takes the places (along the
@@ -335,12 +345,29 @@ pub async fn record(
     if job.route.is_some() && keys.is_some() {
         bail!("--route and --teleop exclude each other: the robot drives itself, or is driven");
     }
-    match &job.robot {
-        RobotSpec::Sim { world } => record_sim(job, world.as_deref(), keys, observer).await,
+    let logging = Logging::start(&job.log).await?;
+    let log = logging.as_ref();
+    let recorded = match &job.robot {
+        RobotSpec::Sim { world } => record_sim(job, world.as_deref(), keys, observer, log).await,
         RobotSpec::SimP2os { world } => {
-            record_sim_p2os(job, world.as_deref(), keys, observer).await
+            record_sim_p2os(job, world.as_deref(), keys, observer, log).await
         }
-        RobotSpec::P2os { device } => record_robot(job, device, keys, observer).await,
+        RobotSpec::P2os { device } => record_robot(job, device, keys, observer, log).await,
+    };
+    let log = logging.map(Logging::finish).transpose()?;
+    Ok(Recorded { log, ..recorded? })
+}
+
+/// `observer`, and the log's `watcher` when there is one.
+fn logged<'a>(
+    observer: &'a mut (dyn FnMut(&RecordEvent) + Send),
+    mut watcher: Option<RunLog>,
+) -> impl FnMut(&RecordEvent) + Send + 'a {
+    move |e| {
+        observer(e);
+        if let Some(w) = watcher.as_mut() {
+            w.recording(e);
+        }
     }
 }
 
@@ -388,6 +415,7 @@ async fn record_sim(
     world_name: Option<&str>,
     keys: Option<mpsc::Receiver<Key>>,
     observer: &mut (dyn FnMut(&RecordEvent) + Send),
+    logging: Option<&Logging>,
 ) -> Result<Recorded> {
     let (name, world, scene) = sim_world(world_name)?;
     let robot = SimRobot::new(
@@ -408,8 +436,26 @@ async fn record_sim(
         source: Some(rendered_source(name)),
     };
     let truth = robot.truth_source();
+    let watcher = logging.map(|l| {
+        let (r, o, t) = (robot.clone(), robot.clone(), robot.clone());
+        l.recording_watcher(
+            Arc::new(move || nanos(r.now())),
+            Box::new(move || o.state().pose),
+            Some(Box::new(move || t.truth())),
+        )
+    });
+    let mut observer = logged(observer, watcher);
     interruptible(&robot, async {
-        take_places(job, &robot, &mut source, info, Some(truth), keys, observer).await
+        take_places(
+            job,
+            &robot,
+            &mut source,
+            info,
+            Some(truth),
+            keys,
+            &mut observer,
+        )
+        .await
     })
     .await
 }
@@ -419,6 +465,7 @@ async fn record_sim_p2os(
     world_name: Option<&str>,
     keys: Option<mpsc::Receiver<Key>>,
     observer: &mut (dyn FnMut(&RecordEvent) + Send),
+    logging: Option<&Logging>,
 ) -> Result<Recorded> {
     let (name, _, scene) = sim_world(world_name)?;
     let sim = PioneerSim::new(PioneerSimConfig {
@@ -460,6 +507,15 @@ async fn record_sim_p2os(
         geometry: source.geometry(),
         source: Some(rendered_source(name)),
     };
+    let watcher = logging.map(|l| {
+        let (h, r, t) = (handle.clone(), robot.clone(), truth.clone());
+        l.recording_watcher(
+            Arc::new(move || nanos(h.now())),
+            Box::new(move || r.state().pose),
+            Some(Box::new(move || t())),
+        )
+    });
+    let mut observer = logged(observer, watcher);
     let result = interruptible(robot.as_ref(), async {
         take_places(
             job,
@@ -468,7 +524,7 @@ async fn record_sim_p2os(
             info,
             Some(truth),
             keys,
-            observer,
+            &mut observer,
         )
         .await
     })
@@ -484,6 +540,7 @@ async fn record_robot(
     device: &str,
     keys: Option<mpsc::Receiver<Key>>,
     observer: &mut (dyn FnMut(&RecordEvent) + Send),
+    logging: Option<&Logging>,
 ) -> Result<Recorded> {
     let lens = Lens::of(&job.hardware, || {
         job.geometry.clone().context(
@@ -499,6 +556,11 @@ async fn record_robot(
                 "recorded by map record on {device}, poses from odometry"
             ))),
         };
+        let watcher = logging.map(|l| {
+            let r = robot.clone();
+            l.recording_watcher(wall_clock(), Box::new(move || r.state().pose), None)
+        });
+        let mut observer = logged(observer, watcher);
         interruptible(robot.as_ref(), async {
             take_places(
                 job,
@@ -507,7 +569,7 @@ async fn record_robot(
                 info,
                 None,
                 keys,
-                observer,
+                &mut observer,
             )
             .await
         })
@@ -640,6 +702,7 @@ async fn take_places<R: MobileBase + Compass>(
         dir: job.out.clone(),
         places,
         added: places - before,
+        log: None,
     })
 }
 
@@ -720,6 +783,7 @@ impl Recorder<'_> {
     fn place_event(&self, e: &DatasetEntry) -> RecordEvent {
         RecordEvent::Place {
             name: e.name(),
+            image: self.log.root().join(&e.file),
             pose: e.pose,
             places: self.log.entries().len(),
         }

@@ -557,7 +557,7 @@ impl PlaceRecognizer {
             ransac(&RotationOnly, &data, &ransac_config).filter(|r| {
                 consensus
                     .as_ref()
-                    .map_or(true, |c| r.inliers.len() >= c.inliers.len())
+                    .is_none_or(|c| r.inliers.len() >= c.inliers.len())
             })
         } else {
             None

@@ -501,7 +501,7 @@ fn load(conn: &Connection, path: &Path, version: u32) -> Result<Map, MapError> {
                 .filter(|v| index.contains_key(v))
         };
         match (known(a), known(b)) {
-            (Some(a), Some(b)) if a < b && weight.map_or(true, |w| w.is_finite() && w >= 0.0) => {
+            (Some(a), Some(b)) if a < b && weight.is_none_or(|w| w.is_finite() && w >= 0.0) => {
                 edges.push(Edge { a, b, weight })
             }
             _ => return Err(corrupt(format!("the edge {a}-{b} is invalid"))),

@@ -35,10 +35,11 @@ pub use camera::MapCamera;
 pub use error::{BlindFrame, ConfigProblem, LostReason, MapProblem, NavError};
 pub use heading::{HeadingMode, HeadingSource, HeadingTracker};
 pub use navigator::{
-    HomingSignal, LegReport, NavConfig, NavEvent, NavFailure, NavReport, Navigator, Robot,
+    both, on_events, HomingSignal, LegReport, NavConfig, NavEvent, NavFailure, NavReport,
+    Navigator, Robot, View, ViewPurpose, Watch,
 };
 pub use places::{NavMap, NavPlace};
-pub use source::{Observation, PanoramaSource, PanoramicCamera};
+pub use source::{Observation, Panorama, PanoramaSource, PanoramicCamera};
 pub use sweep::{sweep_geometry, SweepSource, SWEEP_PANORAMA_WIDTH};
 
 /// The examples of the crate's README, run as doctests.

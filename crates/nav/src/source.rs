@@ -6,7 +6,7 @@
 use cataglyph_core::geometry::ImageGeometry;
 use std::sync::Arc;
 
-use cataglyph_core::{Feature, Gray, Strip, StripSampler, StripSpec};
+use cataglyph_core::{Bearing, Feature, Gray, Strip, StripSampler, StripSpec};
 use cataglyph_features::Extractor;
 use cataglyph_robot_api::{BoxFuture, Camera, Frame};
 
@@ -20,6 +20,30 @@ pub struct Observation {
     /// The panorama's strip in the robot's frame, when the source was given
     /// the map's strip shape (for the image-difference compass).
     pub strip: Option<Strip>,
+    /// The panorama the features came from, for whoever watches the run (a
+    /// log, a live viewer); `None` from a source that keeps no image.
+    pub panorama: Option<Arc<Panorama>>,
+}
+
+/// A panorama as the source took it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Panorama {
+    /// The image, grey.
+    pub image: Gray,
+    /// Its geometry.
+    pub geometry: ImageGeometry,
+    /// The azimuth in the robot's frame of the geometry's azimuth 0, radians
+    /// (a sweep's cylinder starts at its first view; 0 for a camera that
+    /// sees all around).
+    pub turn: f64,
+}
+
+impl Panorama {
+    /// Where the bearing `b` (robot's frame) is on the image, pixels.
+    pub fn pixel(&self, b: &Bearing) -> Option<(f64, f64)> {
+        self.geometry
+            .bearing_to_pixel(&Bearing::new(b.azimuth - self.turn, b.elevation))
+    }
 }
 
 /// A source of panoramas for the navigation loop.
@@ -150,16 +174,25 @@ impl PanoramaSource for PanoramicCamera {
             }
             let geometry = self.geometry.clone();
             let sampler = self.sampler.clone();
-            let (features, strip) = tokio::task::spawn_blocking(move || {
+            let (features, strip, image) = tokio::task::spawn_blocking(move || {
                 let strip: Option<Strip> = sampler.map(|s| s.strip(&image)).transpose()?;
-                Ok::<_, NavError>((extractor.features(&image, &geometry)?, strip))
+                let features = extractor.features(&image, &geometry)?;
+                Ok::<_, NavError>((features, strip, image))
             })
             .await
             .map_err(|e| NavError::Panicked {
                 task: "feature extraction",
                 message: e.to_string(),
             })??;
-            Ok(Observation { features, strip })
+            Ok(Observation {
+                features,
+                strip,
+                panorama: Some(Arc::new(Panorama {
+                    image,
+                    geometry: self.geometry.clone(),
+                    turn: 0.0,
+                })),
+            })
         })
     }
 }

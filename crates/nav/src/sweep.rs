@@ -15,7 +15,7 @@ use cataglyph_panorama::{Gray, Pinhole, StitchOptions};
 use cataglyph_robot_api::acquisition::{sweep, SweepPlan};
 use cataglyph_robot_api::{BoxFuture, Camera, MobileBase, PanTilt};
 
-use crate::source::frame_to_gray;
+use crate::source::{frame_to_gray, Panorama};
 use crate::{ConfigProblem, NavError, Observation, PanoramaSource};
 
 /// A pan-tilt camera as a panorama source.
@@ -162,24 +162,22 @@ impl PanoramaSource for SweepSource {
                 ..self.extractor
             };
             let (pinhole, stitch, spec) = (self.pinhole, self.stitch, self.strip);
-            let (features, strip) = tokio::task::spawn_blocking(move || {
+            let (features, strip, panorama) = tokio::task::spawn_blocking(move || {
                 let registration = register_sequence(&images, &pinhole, Some(&pans), &stitch)?;
                 let features = sweep_features(&images, &registration, &extractor)?;
-                // The strip of the stitched cylinder, which starts at the
-                // first view: turned into the robot's frame.
-                let strip = match spec {
-                    Some(spec) => {
-                        let pano = compose(&images, registration, stitch.blend)?;
-                        Some(Strip::of_turned_image(
-                            &pano.image,
-                            &pano.geometry,
-                            spec,
-                            first,
-                        )?)
-                    }
-                    None => None,
+                // The stitched cylinder starts at the first view: its strip
+                // is turned into the robot's frame, and so are the bearings
+                // drawn on it.
+                let pano = compose(&images, registration, stitch.blend)?;
+                let strip = spec
+                    .map(|spec| Strip::of_turned_image(&pano.image, &pano.geometry, spec, first))
+                    .transpose()?;
+                let panorama = Panorama {
+                    image: pano.image,
+                    geometry: pano.geometry,
+                    turn: first,
                 };
-                Ok::<_, NavError>((features, strip))
+                Ok::<_, NavError>((features, strip, panorama))
             })
             .await
             .map_err(|e| NavError::Panicked {
@@ -194,7 +192,11 @@ impl PanoramaSource for SweepSource {
                     ..f
                 })
                 .collect();
-            Ok(Observation { features, strip })
+            Ok(Observation {
+                features,
+                strip,
+                panorama: Some(Arc::new(panorama)),
+            })
         })
     }
 }

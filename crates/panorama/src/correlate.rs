@@ -152,7 +152,7 @@ pub fn correlation_translation(
     for ty in ty_range {
         for tx in tx_range.clone() {
             let (s, n) = Level::ncc(ca, cb, tx, ty);
-            if n >= need && best.map_or(true, |b| s > b.0) {
+            if n >= need && best.is_none_or(|b| s > b.0) {
                 best = Some((s, tx, ty));
             }
         }
@@ -167,7 +167,7 @@ pub fn correlation_translation(
         for dy in -2..=2 {
             for dx in -2..=2 {
                 let (s, n) = Level::ncc(la, lb, cx + dx, cy + dy);
-                if n >= need && local.map_or(true, |b| s > b.0) {
+                if n >= need && local.is_none_or(|b| s > b.0) {
                     local = Some((s, cx + dx, cy + dy));
                 }
             }

@@ -72,10 +72,15 @@ pub enum PoseError {
 /// Writes a grey image as PNG with fast compression (rendered grids are large;
 /// the default compression costs more time than the rendering).
 pub fn save_png(img: &Gray, path: &std::path::Path) -> image::ImageResult<()> {
+    let file = std::io::BufWriter::new(std::fs::File::create(path)?);
+    encode_png(img, file)
+}
+
+/// Encodes a grey image as PNG with fast compression into `out`.
+pub fn encode_png(img: &Gray, out: impl std::io::Write) -> image::ImageResult<()> {
     use image::codecs::png::{CompressionType, FilterType, PngEncoder};
     use image::ImageEncoder;
-    let file = std::io::BufWriter::new(std::fs::File::create(path)?);
-    let encoder = PngEncoder::new_with_quality(file, CompressionType::Fast, FilterType::Adaptive);
+    let encoder = PngEncoder::new_with_quality(out, CompressionType::Fast, FilterType::Adaptive);
     encoder.write_image(
         img.pixels(),
         img.width(),

@@ -32,6 +32,7 @@ use std::f64::consts::FRAC_PI_2;
 use cataglyph_core::angle::{angular_difference, wrap_pi};
 use cataglyph_core::{Bearing, PlaceId};
 use cataglyph_homing::{ElevationBand, Snapshot, StepKind};
+use cataglyph_localize::LandmarkPair;
 use cataglyph_robot_api::{Compass, MobileBase};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
@@ -68,8 +69,87 @@ pub struct Robot<'a> {
 /// Pioneer's SIPs) before it has no heading.
 const FIRST_READING_UPDATES: u32 = 20;
 
-/// Called with every event as it happens (progress lines, traces).
-pub type Observer<'a> = Box<dyn FnMut(&NavEvent) + Send + 'a>;
+/// Whoever watches a run (progress lines, traces, logs, a live viewer): told
+/// every event as it happens, and shown every panorama the loop takes. A
+/// closure over events is one.
+pub trait Watch: Send {
+    /// An event, as it happens.
+    fn event(&mut self, event: &NavEvent);
+
+    /// A panorama the loop took, and what it matched in it; nothing by
+    /// default.
+    fn view(&mut self, view: &View<'_>) {
+        let _ = view;
+    }
+}
+
+impl<F: FnMut(&NavEvent) + Send> Watch for F {
+    fn event(&mut self, event: &NavEvent) {
+        self(event);
+    }
+}
+
+/// Who watches a run.
+pub type Observer<'a> = Box<dyn Watch + 'a>;
+
+/// Two watchers of one run, `first` told first.
+pub fn both<'a>(first: Observer<'a>, second: Observer<'a>) -> Observer<'a> {
+    struct Both<'a>(Observer<'a>, Observer<'a>);
+    impl Watch for Both<'_> {
+        fn event(&mut self, event: &NavEvent) {
+            self.0.event(event);
+            self.1.event(event);
+        }
+
+        fn view(&mut self, view: &View<'_>) {
+            self.0.view(view);
+            self.1.view(view);
+        }
+    }
+    Box::new(Both(first, second))
+}
+
+/// An observer of the events only: `f` with each.
+pub fn on_events<'a>(f: impl FnMut(&NavEvent) + Send + 'a) -> Observer<'a> {
+    Box::new(f)
+}
+
+/// Why the loop took a panorama.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ViewPurpose<'a> {
+    /// To localise globally.
+    Localise,
+    /// For a homing step of leg `leg` (from 0) to the place `to`.
+    Step {
+        /// The leg's number.
+        leg: usize,
+        /// The target place.
+        to: &'a str,
+    },
+    /// To confirm the arrival at `to`.
+    Confirm {
+        /// The place.
+        to: &'a str,
+    },
+}
+
+/// A panorama the loop took ([`Watch::view`]).
+#[derive(Debug, Clone, Copy)]
+pub struct View<'a> {
+    /// Why.
+    pub purpose: ViewPurpose<'a>,
+    /// Its features (and image, when the source keeps it).
+    pub observation: &'a Observation,
+    /// The place its features were matched against (the best one when
+    /// localising), if any.
+    pub place: Option<&'a str>,
+    /// The live bearings (robot's frame) of the landmarks matched with that
+    /// place: the verified ones when the geometry verified, else every
+    /// descriptor match.
+    pub matched: &'a [LandmarkPair],
+    /// Whether the two-view geometry verified `matched`.
+    pub verified: bool,
+}
 
 /// When a leg has arrived.
 #[derive(Debug, Clone, Copy)]
@@ -160,10 +240,16 @@ impl Run<'_, '_> {
         Ok(heading)
     }
 
+    fn show(&mut self, view: View<'_>) {
+        if let Some(o) = self.observer.as_mut() {
+            o.view(&view);
+        }
+    }
+
     fn emit(&mut self, event: NavEvent) {
         tracing::info!(event = ?event, "navigation");
         if let Some(o) = self.observer.as_mut() {
-            o(&event);
+            o.event(&event);
         }
         self.report.events.push(event);
     }
@@ -392,6 +478,13 @@ impl<'m> Navigator<'m> {
         // Second choice is a guess among the ambiguous: the robot goes there
         // and checks.
         let ambiguous = loc.ambiguous || best.place != first.place;
+        run.show(View {
+            purpose: ViewPurpose::Localise,
+            observation: &obs,
+            place: Some(&best.name),
+            matched: &best.landmarks,
+            verified: true,
+        });
         let (place, parallax) = (best.place, best.parallax);
         // The best place's geometry gives the heading (a visual fix).
         let fix = self
@@ -481,8 +574,22 @@ impl<'m> Navigator<'m> {
             } else {
                 None
             };
+            let verified = evidence.as_ref().and_then(|e| e.verified.as_ref());
+            run.show(View {
+                purpose: ViewPurpose::Step {
+                    leg,
+                    to: &target.name,
+                },
+                observation: &obs,
+                place: evidence.as_ref().map(|_| target.name.as_str()),
+                matched: match (verified, &evidence) {
+                    (Some(h), _) => &h.landmarks,
+                    (None, Some(e)) => &e.landmarks,
+                    (None, None) => &[],
+                },
+                verified: verified.is_some(),
+            });
             let fix = if visual {
-                let verified = evidence.as_ref().and_then(|e| e.verified.as_ref());
                 visual_fix(
                     target,
                     verified,
@@ -595,6 +702,14 @@ impl<'m> Navigator<'m> {
             .map
             .recognizer()
             .localize_among(&obs.features, &candidates)?;
+        let name = self.name(to);
+        run.show(View {
+            purpose: ViewPurpose::Confirm { to: &name },
+            observation: &obs,
+            place: loc.best().map(|h| h.name.as_str()),
+            matched: loc.best().map_or(&[], |h| &h.landmarks),
+            verified: loc.best().is_some(),
+        });
         Ok(match loc.best() {
             Some(h) if h.place == to => (LegEnd::Arrived, true, None),
             Some(h) => (
