@@ -31,6 +31,10 @@ pub enum EvalCommand {
     ///
     /// Example: cataglyph eval compass --map maps/robot-lab.sqlite --queries 200 --json
     Compass(crate::compass::CompassArgs),
+    /// The navigation benchmark: seeded start/goal pairs over the map's places (goal at least 4 edges away, start near a place at a random heading), navigated by the simulated robot; reached within 0.3 m, final distances, path ratios, the misses by cause.
+    ///
+    /// Example: cataglyph eval navigate --map maps/robot-lab.sqlite --runs 20 --seed 1 --json
+    Navigate(crate::nav_eval::NavEvalArgs),
 }
 
 #[derive(Args)]
@@ -77,6 +81,7 @@ pub fn run(cmd: EvalCommand) -> Result<()> {
         EvalCommand::Homing(args) => homing(args),
         EvalCommand::Catchment(args) => crate::catchment::run(args),
         EvalCommand::Compass(args) => crate::compass::run(args),
+        EvalCommand::Navigate(args) => crate::nav_eval::run(args),
     }
 }
 

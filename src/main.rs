@@ -7,6 +7,7 @@ mod features;
 mod localize;
 mod log;
 mod map;
+mod nav_eval;
 mod navigate;
 mod panorama;
 mod plan;

@@ -186,3 +186,42 @@ fn ctrl_c_stops_the_robot() {
     assert!(err.contains("pioneer simulator: at rest"), "{err}");
     assert!(!err.contains("panicked"), "{err}");
 }
+
+/// `eval navigate`: seeded pairs over the map, a row with the misses by
+/// cause and every run's details; the same seed gives the same pairs.
+#[test]
+fn eval_navigate_reports_its_runs_and_their_causes() {
+    let args = [
+        "eval", "navigate", "--map", MAP, "--runs", "2", "--seed", "5", "--json",
+    ];
+    let out = cataglyph(&args);
+    ok(&out);
+    let row: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(row["world"], "robot-lab");
+    assert_eq!(row["runs"], 2);
+    let details = row["details"].as_array().unwrap();
+    assert_eq!(details.len(), 2);
+    let misses: u64 = row["failures_by_cause"]
+        .as_object()
+        .unwrap()
+        .values()
+        .map(|v| v.as_u64().unwrap())
+        .sum();
+    assert_eq!(row["reached"].as_u64().unwrap() + misses, 2);
+    for d in details {
+        assert!(d["edges"].as_u64().unwrap() >= 4, "{d}");
+        assert_eq!(d["reached"], d["final_m"].as_f64().unwrap() <= 0.3);
+        assert_eq!(d["cause"].is_null(), d["reached"].as_bool().unwrap(), "{d}");
+        for k in ["median_final_m", "p90_final_m", "median_path_ratio"] {
+            assert!(row[k].as_f64().unwrap().is_finite(), "{k}");
+        }
+    }
+    // The lines on stderr name each run.
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(
+        err.lines().filter(|l| l.contains(" run ")).count(),
+        2,
+        "{err}"
+    );
+    one_line_error(&["eval", "navigate", "--map", MAP, "--runs", "0"], "--runs");
+}

@@ -12,6 +12,7 @@
 use std::path::PathBuf;
 use std::sync::Arc;
 
+use cataglyph_app::nav_eval::{NavEvalOptions, Site};
 use cataglyph_app::navigate::{Job, Session, SimNoise};
 use cataglyph_core::{PlaceId, Pose2};
 use cataglyph_nav::navigator::HeadingChange;
@@ -26,8 +27,6 @@ use cataglyph_robot::{P2osConfig, P2osRobot};
 use cataglyph_sim::{
     PanoramaCameraConfig, PoseSource, SimPanoramaCamera, SimRobot, SimRobotConfig,
 };
-use rand::{Rng, SeedableRng};
-use rand_chacha::ChaCha8Rng;
 
 mod common;
 
@@ -110,18 +109,6 @@ impl Lab {
     fn pose(&self, name: &str) -> Pose2 {
         self.session.places.place_named(name).unwrap().pose.unwrap()
     }
-
-    /// Edges on the shortest path between two places.
-    fn hops(&self, a: PlaceId, b: PlaceId) -> usize {
-        self.session
-            .places
-            .planner()
-            .plan(a, b)
-            .unwrap()
-            .places
-            .len()
-            - 1
-    }
 }
 
 use common::runtime;
@@ -180,27 +167,25 @@ fn simulate_with(
     (result, report, robot)
 }
 
-/// Ten seeded pairs: start near a random place (within 0.15 m, any heading,
-/// where the robot can stand), goal at least four edges away.
-fn pairs(lab: &Lab, n: usize) -> Vec<(Pose2, PlaceId, PlaceId)> {
-    let mut rng = ChaCha8Rng::seed_from_u64(2026);
-    let places = lab.session.places.places();
-    let mut out = Vec::new();
-    while out.len() < n {
-        let a = &places[rng.gen_range(0..places.len())];
-        let b = &places[rng.gen_range(0..places.len())];
-        if lab.hops(a.id, b.id) < 4 {
-            continue;
+impl Lab {
+    /// The map in its world, as the navigation benchmark runs it.
+    fn site(&self) -> Site<'_> {
+        Site {
+            session: &self.session,
+            world: self.world.clone(),
+            scene: self.scene.clone(),
         }
-        let start = common::start_near(&mut rng, a.pose.unwrap());
-        // A start where the robot cannot stand (in a box, against a wall) is
-        // drawn again.
-        if SimRobot::new(&lab.world, start, SimRobotConfig::default()).is_err() {
-            continue;
-        }
-        out.push((start, a.id, b.id));
     }
-    out
+}
+
+/// The seed of the pairs of every navigation measurement here.
+const PAIRS: u64 = 2026;
+
+/// `n` seeded pairs of the navigation benchmark ([`Site::pairs`]): start
+/// near a random place (within 0.15 m, any heading, where the robot can
+/// stand), goal at least four edges away.
+fn pairs(lab: &Lab, n: usize) -> Vec<(Pose2, PlaceId, PlaceId)> {
+    lab.site().pairs(n, PAIRS).unwrap()
 }
 
 /// Ten seeded navigations in `lab` with `signal`: the goals reached within
@@ -213,52 +198,33 @@ fn evaluate(lab: &Lab, signal: HomingSignal) -> usize {
     evaluate_with(lab, &signal.to_string(), config, &SimNoise::default())
 }
 
-/// Ten seeded navigations in `lab` with `config` on a robot with `noise`
+/// Ten seeded navigations of the navigation benchmark
+/// ([`Site::evaluate`]) in `lab` with `config` on a robot with `noise`
 /// (`label` names them in the output): the goals reached within 0.3 m.
 fn evaluate_with(lab: &Lab, label: &str, config: NavConfig, noise: &SimNoise) -> usize {
-    let mut reached = 0;
-    let (mut ratios, mut legs, mut steps) = (Vec::new(), 0usize, 0u32);
-    for (i, (start, from, goal)) in pairs(lab, 10).into_iter().enumerate() {
-        let (result, report, robot) =
-            simulate_with(lab, start, goal, config, noise.clone(), i as u64);
-        let g = lab.session.places.place(goal).unwrap();
-        let end = robot.truth();
-        let gp = g.pose.unwrap();
-        let distance = (end.x - gp.x).hypot(end.y - gp.y);
-        let driven = Pose2::path_length(&robot.trajectory());
-        let shortest = lab
-            .session
-            .places
-            .planner()
-            .plan(from, goal)
-            .unwrap()
-            .length;
-        let ok = distance <= 0.3;
-        reached += usize::from(ok);
-        ratios.push(driven / shortest);
-        legs += report.legs.len();
-        steps += report.legs.iter().map(|l| l.steps).sum::<u32>();
-        println!(
-            "{} {label} run {i}: {} -> {} ({} edges): {} at {distance:.3} m from the goal, driven {driven:.2} m / shortest {shortest:.2} m, {} legs, {} steps{}",
-            lab.world.name,
-            lab.session.places.place(from).unwrap().name,
-            g.name,
-            lab.hops(from, goal),
-            if ok { "reached" } else { "MISSED" },
-            report.legs.len(),
-            report.legs.iter().map(|l| l.steps).sum::<u32>(),
-            result.err().map(|e| format!(" ({e})")).unwrap_or_default(),
-        );
-    }
-    ratios.sort_by(f64::total_cmp);
+    let options = NavEvalOptions {
+        runs: 10,
+        seed: PAIRS,
+        config,
+        noise: noise.clone(),
+        ..NavEvalOptions::default()
+    };
+    let (runs, row) = lab
+        .site()
+        .evaluate(&options, |r| println!("{} {label} {r}", lab.world.name))
+        .unwrap();
+    let steps: u32 = runs.iter().map(|r| r.steps).sum();
+    let legs: usize = runs.iter().map(|r| r.legs).sum();
+    let max_ratio = runs.iter().map(|r| r.path_ratio).fold(0.0, f64::max);
     println!(
-        "{} {label}: {reached}/10 within 0.3 m; path length ratio (driven / shortest path of the graph) median {:.2}, max {:.2}; {:.1} steps per leg",
+        "{} {label}: {}/10 within 0.3 m; path length ratio (driven / shortest path of the graph) median {:.2}, max {max_ratio:.2}; {:.1} steps per leg; misses by cause {:?}",
         lab.world.name,
-        ratios[ratios.len() / 2],
-        ratios[ratios.len() - 1],
-        f64::from(steps) / legs.max(1) as f64
+        row.reached,
+        row.median_path_ratio,
+        f64::from(steps) / legs.max(1) as f64,
+        row.failures_by_cause
     );
-    reached
+    row.reached
 }
 
 #[test]

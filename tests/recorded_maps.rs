@@ -79,7 +79,7 @@ fn navigate_between_places(map: &Path, robot: RobotSpec, n: usize) -> usize {
         if ta.distance_to(&tb) < 2.5 {
             continue;
         }
-        let start = common::start_near(&mut rng, ta);
+        let start = cataglyph_app::nav_eval::start_near(&mut rng, ta);
         if !session.can_stand(&world, &scene, start) {
             continue;
         }

@@ -117,17 +117,3 @@ pub fn runtime() -> tokio::runtime::Runtime {
         .build()
         .unwrap()
 }
-
-/// A start near `p`: within 0.15 m of it, at any heading (the navigation
-/// tests' starts near a place).
-pub fn start_near(rng: &mut impl rand::Rng, p: cataglyph_core::Pose2) -> cataglyph_core::Pose2 {
-    let (r, t) = (
-        rng.gen_range(0.0..0.15),
-        rng.gen_range(0.0..std::f64::consts::TAU),
-    );
-    cataglyph_core::Pose2::new(
-        p.x + r * t.cos(),
-        p.y + r * t.sin(),
-        rng.gen_range(-std::f64::consts::PI..std::f64::consts::PI),
-    )
-}

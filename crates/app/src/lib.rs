@@ -4,6 +4,8 @@
 //!
 //! - [`navigate`]: a navigation run on the simulated robot, the P2OS driver
 //!   against the protocol simulator, or the robot; its summary, trace and plot.
+//! - [`nav_eval`]: the navigation benchmark, seeded pairs over a map's
+//!   places and the misses by cause.
 //! - [`catchment`]: the return ratio of a map's places under a homing signal.
 //! - [`compass_eval`]: each heading source (magnetic compass, visual fixes,
 //!   fused) against the truth on rendered queries.
@@ -18,6 +20,7 @@ pub mod catchment;
 pub mod compass_eval;
 pub mod homing_eval;
 pub mod mapbuild;
+pub mod nav_eval;
 pub mod navigate;
 pub mod plot;
 pub mod record;
