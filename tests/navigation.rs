@@ -472,6 +472,90 @@ fn through_the_p2os_driver_over_a_pseudo_terminal() {
     handle.stop();
 }
 
+/// Issue 17's benchmark on both bundled maps with the default signal:
+/// twenty seeded pairs each (`cataglyph eval navigate --runs 20 --seed 1`),
+/// at least 19 reached within 0.3 m, every miss with its cause.
+#[test]
+#[ignore = "a measurement for docs/evaluation.md (about 15 minutes); make eval-navigation"]
+fn twenty_navigations_on_each_bundled_map() {
+    for lab in [lab(), square_room()] {
+        let options = NavEvalOptions {
+            runs: 20,
+            seed: 1,
+            ..NavEvalOptions::default()
+        };
+        let (runs, row) = lab
+            .site()
+            .evaluate(&options, |r| println!("{} {r}", lab.world.name))
+            .unwrap();
+        println!("{}", serde_json::to_string(&row).unwrap());
+        assert!(row.reached >= 19, "{row:?}");
+        assert!(runs.iter().all(|r| r.reached == r.cause.is_none()));
+    }
+}
+
+/// Issue 17's run in the lab (1_7 to 3_5, seed 109): the straight leg from
+/// 1_5 to 2_5 passes 0.2 m from the column. The robot meets it at most once
+/// and reaches the goal (at the issue's filing it drove into it seven times
+/// and stopped 1.27 m short).
+#[test]
+fn the_column_in_the_lab_is_met_at_most_once() {
+    let lab = lab();
+    let goal = lab.session.resolve("3_5").unwrap();
+    let config = NavConfig {
+        seed: 109,
+        ..NavConfig::default()
+    };
+    let start = Pose2::new(7.149, 7.957, 61.3f64.to_radians());
+    let (result, report, robot) = simulate(&lab, start, goal, config, 109);
+    let end = robot.truth();
+    let g = lab.pose("3_5");
+    let distance = (end.x - g.x).hypot(end.y - g.y);
+    assert!(result.is_ok(), "{result:?}");
+    assert!(distance <= 0.3, "{distance:.3} m from 3_5");
+    let blocked = report
+        .legs
+        .iter()
+        .filter(|l| l.failure.as_deref().is_some_and(|f| f.contains("blocked")))
+        .count();
+    assert!(blocked <= 1, "{:?}", report.legs);
+}
+
+/// The square room's 3_0 and 4_0 are closer to the desk than the robot's
+/// radius. Homing to 4_0 (eval navigate's run 3 of seed 1), the legs to them
+/// are blocked, each edge once: the loop stops at rest when no path is left,
+/// never blocked twice on one edge, the cause in its error.
+#[test]
+fn an_unreachable_goal_stops_the_robot_with_the_cause() {
+    let room = square_room();
+    let goal = room.session.resolve("4_0").unwrap();
+    let start = Pose2::new(2.0790, 1.9166, (-55.831f64).to_radians());
+    let (result, report, robot) = simulate(&room, start, goal, NavConfig::default(), 3);
+    let error = result.expect_err("4_0 cannot be reached");
+    assert!(robot.is_stopped());
+    assert!(
+        matches!(
+            error,
+            NavError::Plan(_) | NavError::Lost(LostReason::Unreachable { .. })
+        ),
+        "{error}"
+    );
+    let blocked: Vec<(Option<&str>, &str)> = report
+        .legs
+        .iter()
+        .filter(|l| l.failure.as_deref().is_some_and(|f| f.contains("blocked")))
+        .map(|l| (l.from.as_deref(), l.to.as_str()))
+        .collect();
+    assert!(!blocked.is_empty());
+    for leg in &blocked {
+        assert_eq!(
+            blocked.iter().filter(|b| *b == leg).count(),
+            1,
+            "{blocked:?}"
+        );
+    }
+}
+
 #[test]
 fn a_blind_robot_stops_without_driving() {
     let lab = lab();

@@ -56,6 +56,7 @@ impl Cause {
         let blocked = leg_failures.iter().any(|f| f.contains("blocked"));
         match error {
             NavError::Budget(_) => Cause::Budget,
+            NavError::Lost(LostReason::Unreachable { .. }) => Cause::Blocked,
             NavError::Blind(_) => Cause::Blind,
             NavError::Lost(LostReason::Unconfirmed(_) | LostReason::NotHome { .. })
             | NavError::Plan(_) => {

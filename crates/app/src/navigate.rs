@@ -944,6 +944,12 @@ pub fn progress_line(e: &NavEvent) -> Option<String> {
             }
         ),
         NavEvent::Reached { goal } => format!("reached {goal}"),
+        NavEvent::Unreachable {
+            place,
+            blocked_legs,
+        } => {
+            format!("{place} is blocked at every approach ({blocked_legs} legs to it blocked): not tried again")
+        }
         NavEvent::Stopped { reason } => format!("stopped: {reason}"),
         NavEvent::HeadingMode {
             mode,

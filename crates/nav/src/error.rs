@@ -183,6 +183,14 @@ pub enum LostReason {
         /// The most allowed.
         limit_m: f64,
     },
+    /// The goal is blocked at every approach: every edge to it.
+    #[error("the goal {place} cannot be reached: blocked at every approach ({blocked_legs} legs to it blocked)")]
+    Unreachable {
+        /// The goal.
+        place: String,
+        /// Its legs that ended blocked.
+        blocked_legs: u32,
+    },
     /// A homing leg on its own ([`crate::Navigator::home`]) ended without
     /// arriving.
     #[error("homing to {place} did not arrive: {why}")]

@@ -177,7 +177,15 @@ enum LegEnd {
     Elsewhere(PlaceId),
     /// No arrival, or no match at arrival: localise again.
     Failed,
+    /// A drive of the leg was blocked (or would have been: the same way from
+    /// the same spot): localise again, and count the place's blocked legs.
+    Blocked,
 }
+
+/// Within this distance of where a drive was blocked, metres ...
+const SAME_SPOT: f64 = 0.2;
+/// ... and this close to its heading, radians, a drive is not tried again.
+const SAME_WAY: f64 = std::f64::consts::FRAC_PI_6;
 
 /// The navigation loop over one map.
 pub struct Navigator<'m> {
@@ -193,6 +201,13 @@ struct Run<'r, 'a> {
     rng: ChaCha8Rng,
     started: Instant,
     heading: HeadingTracker,
+    /// Odometry poses (heading: the drive's) where a drive was blocked.
+    blocked_spots: Vec<cataglyph_core::Pose2>,
+    /// Legs to each place that ended blocked.
+    blocked_legs: std::collections::HashMap<PlaceId, u32>,
+    /// Places blocked at every approach (every edge to them blocked, one leg
+    /// to them at least blocked by an obstacle): not localised at again.
+    unreachable: Vec<PlaceId>,
 }
 
 impl Run<'_, '_> {
@@ -310,6 +325,9 @@ impl<'m> Navigator<'m> {
             },
             rng: ChaCha8Rng::seed_from_u64(self.config.seed),
             started: Instant::now(),
+            blocked_spots: Vec::new(),
+            blocked_legs: std::collections::HashMap::new(),
+            unreachable: Vec::new(),
         };
         run.emit(NavEvent::HeadingMode {
             mode,
@@ -431,6 +449,18 @@ impl<'m> Navigator<'m> {
                         at = None;
                         break;
                     }
+                    LegEnd::Blocked => {
+                        planner.block(from, next)?;
+                        let every = self
+                            .map
+                            .neighbours(next)
+                            .iter()
+                            .all(|&n| planner.is_blocked(next, n));
+                        self.blocked_leg(run, next, goal, every)?;
+                        unreached.push(next);
+                        at = None;
+                        break;
+                    }
                 }
             }
         }
@@ -473,7 +503,7 @@ impl<'m> Navigator<'m> {
         let best = loc
             .hypotheses
             .iter()
-            .find(|h| !unreached.contains(&h.place))
+            .find(|h| !unreached.contains(&h.place) && !run.unreachable.contains(&h.place))
             .unwrap_or(first);
         // Second choice is a guess among the ambiguous: the robot goes there
         // and checks.
@@ -519,7 +549,43 @@ impl<'m> Navigator<'m> {
                 unreached.push(place);
                 None
             }
+            LegEnd::Blocked => {
+                self.blocked_leg(run, place, goal, false)?;
+                unreached.push(place);
+                None
+            }
         })
+    }
+
+    /// A leg to `place` ended blocked; `every`: every edge to it is blocked
+    /// now. Then the place is unreachable (said by an event; the goal's is
+    /// the end).
+    fn blocked_leg(
+        &self,
+        run: &mut Run<'_, '_>,
+        place: PlaceId,
+        goal: PlaceId,
+        every: bool,
+    ) -> Result<(), NavError> {
+        let legs = run.blocked_legs.entry(place).or_insert(0);
+        *legs += 1;
+        let legs = *legs;
+        if !every || run.unreachable.contains(&place) {
+            return Ok(());
+        }
+        run.unreachable.push(place);
+        run.emit(NavEvent::Unreachable {
+            place: self.name(place),
+            blocked_legs: legs,
+        });
+        if place == goal {
+            return Err(LostReason::Unreachable {
+                place: self.name(place),
+                blocked_legs: legs,
+            }
+            .into());
+        }
+        Ok(())
     }
 
     /// Homes to `to` and confirms the arrival.
@@ -561,6 +627,7 @@ impl<'m> Navigator<'m> {
         // The panorama at arrival, when it was taken with descriptors: the
         // confirmation needs no other.
         let mut at_arrival = None;
+        let mut blocked = false;
         let failure = loop {
             self.check_time(run)?;
             if steps >= self.config.max_steps_per_leg {
@@ -642,6 +709,15 @@ impl<'m> Navigator<'m> {
                 &self.config.drive,
             )
             .await?;
+            // Never the same way into the same obstacle from the same spot.
+            let here = run.robot.base.state().pose;
+            if run.blocked_spots.iter().any(|s| {
+                (s.x - here.x).hypot(s.y - here.y) < SAME_SPOT
+                    && angular_difference(s.heading, here.heading) < SAME_WAY
+            }) {
+                blocked = true;
+                break Some("blocked: a drive this way from here was blocked before".into());
+            }
             let outcome = drive(run.robot.base, step_length * length, &self.config.drive).await?;
             steps += 1;
             let driven = match outcome {
@@ -662,11 +738,14 @@ impl<'m> Navigator<'m> {
                 home_magnitude,
             });
             if let DriveOutcome::Blocked(d) = outcome {
+                run.blocked_spots.push(here);
+                blocked = true;
                 break Some(format!("blocked after {d:.2} m of a step"));
             }
             previous = directed.then_some(direction);
         };
         let (end, confirmed, failure) = match failure {
+            Some(f) if blocked => (LegEnd::Blocked, false, Some(f)),
             Some(f) => (LegEnd::Failed, false, Some(f)),
             None if !self.config.confirm => (LegEnd::Arrived, false, None),
             None => self.confirm(run, to, at_arrival).await?,

@@ -81,6 +81,14 @@ pub enum NavEvent {
     },
     /// A leg ended.
     Leg(LegReport),
+    /// A place is blocked at every approach: every edge to it is blocked,
+    /// the last by an obstacle; localisation no longer sends the robot there.
+    Unreachable {
+        /// The place.
+        place: String,
+        /// Its legs that ended blocked.
+        blocked_legs: u32,
+    },
     /// The goal's signature confirmed where the robot stands.
     Reached {
         /// The goal.
