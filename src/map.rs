@@ -5,7 +5,7 @@ use std::io::{BufWriter, IsTerminal, Write};
 use std::path::PathBuf;
 
 use anyhow::{Context, Result};
-use cataglyph_app::mapbuild::{build_map, BuildOptions, Edges};
+use cataglyph_app::mapbuild::{build_map, BuildOptions, Edges, Unreachable};
 use cataglyph_features::{DetectorKind, RegionOrientation};
 use cataglyph_map::export::{write_json, MapSummary};
 use cataglyph_map::Map;
@@ -91,6 +91,14 @@ pub struct BuildArgs {
     /// Worker threads for the feature extraction (default: all cores).
     #[arg(long)]
     threads: Option<usize>,
+    /// Refuse a rendered data set with a place where the robot cannot
+    /// stand (closer to a wall or a box than its radius) instead of warning.
+    #[arg(long, conflicts_with = "skip_unreachable")]
+    strict: bool,
+    /// Leave out the places of a rendered data set where the robot cannot
+    /// stand (each one named in a warning).
+    #[arg(long)]
+    skip_unreachable: bool,
 }
 
 pub fn run(cmd: MapCommand) -> Result<()> {
@@ -145,6 +153,11 @@ fn build(args: &BuildArgs) -> Result<()> {
         keep_duplicates: args.keep_duplicates,
         orientation: args.orientation,
         threads: args.threads,
+        unreachable: match (args.strict, args.skip_unreachable) {
+            (true, _) => Unreachable::Refuse,
+            (false, true) => Unreachable::Skip,
+            (false, false) => Unreachable::Warn,
+        },
     };
     let bar = progress(0, "features");
     let built = build_map(&args.dataset, &args.out, &options, &|done, total| {

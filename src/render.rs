@@ -3,7 +3,7 @@
 use std::path::PathBuf;
 
 use anyhow::{bail, Context, Result};
-use cataglyph_app::world::{load_scene, with_threads};
+use cataglyph_app::world::{load_scene, load_world, unreachable_places, with_threads};
 use cataglyph_core::geometry::ImageGeometry;
 use cataglyph_core::Pinhole;
 use cataglyph_core::Pose2;
@@ -54,6 +54,10 @@ pub enum RenderCommand {
         heading: f64,
         #[command(flatten)]
         camera: CameraArgs,
+        /// Refuse a grid with a place where the robot cannot stand (closer to
+        /// a wall or a box than its radius) instead of warning.
+        #[arg(long)]
+        strict: bool,
         /// Output folder.
         #[arg(long)]
         out: PathBuf,
@@ -242,6 +246,7 @@ pub fn run(cmd: RenderCommand) -> Result<()> {
             origin,
             heading,
             camera,
+            strict,
             out,
         } => {
             let scene = load_scene(&world.world)?;
@@ -264,6 +269,23 @@ pub fn run(cmd: RenderCommand) -> Result<()> {
                 geometry: camera.geometry()?,
                 supersample: Supersample::new(camera.supersample)?,
             };
+            let (plan, _) = load_world(&world.world)?;
+            let places: Vec<(String, f64, f64)> = spec
+                .places()
+                .into_iter()
+                .map(|(ix, iy, p)| (format!("{ix}_{iy}"), p.x, p.y))
+                .collect();
+            let unreachable = unreachable_places(&plan, &places)?;
+            if strict && !unreachable.is_empty() {
+                bail!(
+                    "{} of the grid's places are unreachable (--strict): {}",
+                    unreachable.len(),
+                    unreachable[0]
+                );
+            }
+            for u in &unreachable {
+                eprintln!("warning: {u}");
+            }
             let bar = ProgressBar::new(u64::from(nx) * u64::from(ny)).with_style(
                 ProgressStyle::with_template(
                     "rendering [{bar:30}] {pos}/{len} panoramas ({elapsed}, {eta} left)",

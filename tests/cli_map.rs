@@ -351,3 +351,93 @@ fn build_makes_a_map_of_a_rendered_grid() {
     assert_eq!(v["edges"], 0);
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// Places where the robot cannot stand: the square room's bundled grid has
+/// two within the robot's radius of the desk (3_0 at 0.21 m, 4_0 at
+/// 0.05 m). `render grid` warns of them (`--strict` refuses before
+/// rendering); `map build` warns, refuses with `--strict`, and leaves them
+/// out with `--skip-unreachable`.
+#[test]
+fn places_where_the_robot_cannot_stand_are_named() {
+    let dir = temp("map-unreachable");
+    let grid = dir.join("grid");
+    let g = grid.to_str().unwrap();
+    let render = |strict: bool| {
+        let mut args = vec![
+            "render",
+            "grid",
+            "--world",
+            "square-room",
+            "--nx",
+            "5",
+            "--ny",
+            "4",
+            "--spacing",
+            "0.5",
+            "--origin",
+            "1.0,0.95",
+            "--width",
+            "360",
+            "--rows",
+            "90",
+            "--supersample",
+            "1",
+            "--out",
+            g,
+        ];
+        if strict {
+            args.push("--strict");
+        }
+        cataglyph(&args)
+    };
+    let refused = render(true);
+    assert!(!refused.status.success());
+    let err = String::from_utf8_lossy(&refused.stderr);
+    assert_eq!(err.trim_end().lines().count(), 1, "{err}");
+    assert!(
+        err.contains("2 of the grid's places are unreachable") && err.contains("3_0"),
+        "{err}"
+    );
+    assert!(
+        !grid.join("dataset.json").exists(),
+        "refused before rendering"
+    );
+    let rendered = render(false);
+    ok(&rendered);
+    let err = String::from_utf8_lossy(&rendered.stderr);
+    for place in ["place 3_0", "place 4_0"] {
+        assert!(
+            err.lines()
+                .any(|l| l.starts_with("warning: ") && l.contains(place) && l.contains("desk")),
+            "{err}"
+        );
+    }
+
+    let warned = map_build(&grid, &dir.join("all.sqlite"), &[]);
+    ok(&warned);
+    let err = String::from_utf8_lossy(&warned.stderr);
+    assert!(err.contains("warning: place 4_0"), "{err}");
+    assert!(err.contains("20 places"), "{err}");
+    let strict = dir.join("strict.sqlite");
+    one_line_error(
+        &[
+            "map",
+            "build",
+            "--dataset",
+            g,
+            "--out",
+            strict.to_str().unwrap(),
+            "--strict",
+        ],
+        "2 places are unreachable",
+    );
+    assert!(!strict.exists());
+    let skipped = map_build(&grid, &dir.join("skip.sqlite"), &["--skip-unreachable"]);
+    ok(&skipped);
+    let err = String::from_utf8_lossy(&skipped.stderr);
+    assert!(err.contains("18 places"), "{err}");
+    assert!(
+        err.contains("place 3_0") && err.contains("left out"),
+        "{err}"
+    );
+}

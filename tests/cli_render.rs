@@ -296,3 +296,110 @@ fn bad_input_is_one_clear_line() {
     assert!(!dir.join("x.png").exists());
     std::fs::remove_dir_all(dir).unwrap();
 }
+
+/// Issue 17's presets and their `-changed` variants: each loads, renders
+/// its documented grid (docs/worlds.md) with every place clear of walls and
+/// boxes by more than the robot's radius (`--strict`), and each variant
+/// differs from its room in its boxes and its light.
+#[test]
+fn the_harder_rooms_render_their_grids_with_every_place_standable() {
+    let dir = temp("harder-rooms");
+    let grids: [(&str, [&str; 8]); 4] = [
+        (
+            "plain-room",
+            [
+                "--nx",
+                "5",
+                "--ny",
+                "4",
+                "--spacing",
+                "1.0",
+                "--origin",
+                "1.0,1.0",
+            ],
+        ),
+        (
+            "tiled-hall",
+            [
+                "--nx",
+                "7",
+                "--ny",
+                "3",
+                "--spacing",
+                "1.0",
+                "--origin",
+                "1.0,1.0",
+            ],
+        ),
+        (
+            "box-yard",
+            [
+                "--nx",
+                "5",
+                "--ny",
+                "5",
+                "--spacing",
+                "1.0",
+                "--origin",
+                "1.0,1.0",
+            ],
+        ),
+        (
+            "office",
+            [
+                "--nx",
+                "6",
+                "--ny",
+                "3",
+                "--spacing",
+                "1.0",
+                "--origin",
+                "1.0,2.0",
+            ],
+        ),
+    ];
+    for (name, grid) in grids {
+        for world in [name.to_string(), format!("{name}-changed")] {
+            let out = dir.join(&world);
+            let mut args = vec!["render", "grid", "--world", world.as_str()];
+            args.extend(grid);
+            args.extend([
+                "--width",
+                "72",
+                "--rows",
+                "18",
+                "--supersample",
+                "1",
+                "--strict",
+                "--out",
+                out.to_str().unwrap(),
+            ]);
+            let o = cataglyph(&args);
+            assert!(
+                o.status.success(),
+                "{world}: {}",
+                String::from_utf8_lossy(&o.stderr)
+            );
+            assert!(!String::from_utf8_lossy(&o.stderr).contains("warning"));
+        }
+        let base = cataglyph_render::presets::load(name).unwrap();
+        let changed = cataglyph_render::presets::load(&format!("{name}-changed")).unwrap();
+        assert_eq!(
+            changed.boxes.len(),
+            base.boxes.len() + 1,
+            "{name}: a box dropped"
+        );
+        let moved = base
+            .boxes
+            .iter()
+            .zip(&changed.boxes)
+            .filter(|(a, b)| a.center != b.center)
+            .count();
+        assert!(moved >= 1, "{name}: a box moved");
+        assert_ne!(
+            format!("{:?}", base.lighting),
+            format!("{:?}", changed.lighting),
+            "{name}: the light changed"
+        );
+    }
+}

@@ -21,7 +21,9 @@ use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicUsize, Ordering};
 
 use anyhow::{bail, Context, Result};
-use cataglyph_core::dataset::{Dataset, DatasetEntry, DatasetInfo, ENTRIES_FILE, INFO_FILE};
+use cataglyph_core::dataset::{
+    Dataset, DatasetEntry, DatasetInfo, ImageSource, ENTRIES_FILE, INFO_FILE,
+};
 use cataglyph_core::{Feature, PlaceId, Pose2, Signature, Strip, StripSampler, StripSpec};
 use cataglyph_features::{load_gray, DetectorKind, Extractor, RegionOrientation, Selection};
 use cataglyph_localize::vocabulary::{VocabularyConfig, FORMAT};
@@ -32,7 +34,7 @@ use cataglyph_map::{
 };
 use rayon::prelude::*;
 
-use crate::world::with_threads;
+use crate::world::{load_world, unreachable_places, with_threads};
 
 /// How to build a map (`cataglyph map build`'s flags).
 #[derive(Debug, Clone, Copy)]
@@ -53,6 +55,20 @@ pub struct BuildOptions {
     pub orientation: RegionOrientation,
     /// Worker threads for the feature extraction (`None`: all cores).
     pub threads: Option<usize>,
+    /// What to do with a place of a rendered data set where the robot
+    /// cannot stand (closer to a wall or a box than its radius).
+    pub unreachable: Unreachable,
+}
+
+/// What `map build` does with a place where the robot cannot stand.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Unreachable {
+    /// Keep it, with a warning (the default).
+    Warn,
+    /// Refuse the data set (`--strict`).
+    Refuse,
+    /// Leave it out of the map, with a warning (`--skip-unreachable`).
+    Skip,
 }
 
 impl Default for BuildOptions {
@@ -67,6 +83,7 @@ impl Default for BuildOptions {
             keep_duplicates: false,
             orientation: RegionOrientation::Radial,
             threads: None,
+            unreachable: Unreachable::Warn,
         }
     }
 }
@@ -177,6 +194,55 @@ struct Source {
     posed: bool,
 }
 
+/// The places of a rendered data set where the robot cannot stand, by
+/// `what`: warnings (a place left out says so), or the refusal. A data set
+/// of other images, or whose world cannot be loaded here, is not checked
+/// (a warning says why for the latter).
+fn standing(dir: &Path, source: &mut Source, what: Unreachable) -> Result<Vec<String>> {
+    let Some(ImageSource::Rendered { world, .. }) = &source.dataset.info.source else {
+        return Ok(Vec::new());
+    };
+    if !source.posed {
+        return Ok(Vec::new());
+    }
+    let world = match load_world(world) {
+        Ok((w, _)) => w,
+        Err(e) => {
+            return Ok(vec![format!(
+                "where the robot can stand is not checked: {e:#}"
+            )])
+        }
+    };
+    let places: Vec<(String, f64, f64)> = source
+        .dataset
+        .entries
+        .iter()
+        .map(|e| {
+            let p = e.truth.unwrap_or(e.pose);
+            (e.name(), p.x, p.y)
+        })
+        .collect();
+    let bad = unreachable_places(&world, &places)?;
+    match what {
+        Unreachable::Refuse if !bad.is_empty() => bail!(
+            "{}: {} places are unreachable (--strict): {}",
+            dir.display(),
+            bad.len(),
+            bad[0]
+        ),
+        Unreachable::Refuse | Unreachable::Warn => {
+            Ok(bad.iter().map(ToString::to_string).collect())
+        }
+        Unreachable::Skip => {
+            source
+                .dataset
+                .entries
+                .retain(|e| !bad.iter().any(|u| u.name == e.name()));
+            Ok(bad.iter().map(|u| format!("{u}; left out")).collect())
+        }
+    }
+}
+
 fn load_source(dir: &Path) -> Result<Source> {
     if !dir.is_dir() {
         bail!("{}: no such data set folder", dir.display());
@@ -274,7 +340,8 @@ pub fn build_map(
     options: &BuildOptions,
     progress: &(dyn Fn(usize, usize) + Sync),
 ) -> Result<Built> {
-    let source = load_source(dataset)?;
+    let mut source = load_source(dataset)?;
+    let early = standing(dataset, &mut source, options.unreachable)?;
     let ds = &source.dataset;
     if !matches!(options.edges, Edges::None) && !source.posed {
         bail!(
@@ -326,7 +393,10 @@ pub fn build_map(
     // The map is written only by this run from here on: a failure removes it
     // (an interrupted build leaves a file that never loads, see the map crate).
     match fill(writer, options, &source, &extractor, &vocabulary, progress) {
-        Ok(built) => Ok(built),
+        Ok(mut built) => {
+            built.warnings.splice(0..0, early);
+            Ok(built)
+        }
         Err(e) => {
             for suffix in ["", "-journal"] {
                 let mut p = out.as_os_str().to_os_string();

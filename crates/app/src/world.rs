@@ -1,9 +1,11 @@
-//! Worlds by name or file, their scenes, and work on a chosen number of threads.
+//! Worlds by name or file, their scenes, the places of a world where the
+//! robot cannot stand, and work on a chosen number of threads.
 
 use std::path::{Path, PathBuf};
 
 use anyhow::{bail, Context, Result};
 use cataglyph_render::{presets, Scene, TextureSearch, World};
+use cataglyph_sim::{Floorplan, SimRobotConfig};
 
 /// A preset by name, or a world file; with the folder of the file, where its
 /// own textures are looked for first.
@@ -47,4 +49,59 @@ pub fn with_threads<T: Send>(
             .context("starting the worker threads")?
             .install(f),
     }
+}
+
+/// A place where the robot cannot stand: closer to a wall or to an obstacle
+/// it cannot pass under than its radius.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Unreachable {
+    /// The place.
+    pub name: String,
+    /// Where it is, metres.
+    pub x: f64,
+    /// Where it is, metres.
+    pub y: f64,
+    /// Its distance to the nearest wall or obstacle, metres (negative
+    /// inside one).
+    pub clearance: f64,
+    /// That wall or obstacle.
+    pub obstacle: String,
+    /// The robot's radius, metres.
+    pub radius: f64,
+}
+
+impl std::fmt::Display for Unreachable {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "place {} at ({:.2}, {:.2}) is {:.2} m from {}, less than the robot's radius {:.2} m: the robot cannot stand there",
+            self.name, self.x, self.y, self.clearance, self.obstacle, self.radius
+        )
+    }
+}
+
+/// The places of `places` (name, x, y) where the simulated robot (the
+/// default body: [`SimRobotConfig`]'s radius and height) cannot stand in
+/// `world`: closer than its radius to a wall or to a box it cannot pass
+/// under.
+pub fn unreachable_places(
+    world: &World,
+    places: &[(String, f64, f64)],
+) -> Result<Vec<Unreachable>> {
+    let body = SimRobotConfig::default();
+    let floor = Floorplan::from_world(world, body.height)?;
+    Ok(places
+        .iter()
+        .filter_map(|(name, x, y)| {
+            let (clearance, obstacle) = floor.nearest(*x, *y);
+            (clearance < body.radius).then(|| Unreachable {
+                name: name.clone(),
+                x: *x,
+                y: *y,
+                clearance,
+                obstacle: obstacle.to_string(),
+                radius: body.radius,
+            })
+        })
+        .collect())
 }

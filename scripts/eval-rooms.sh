@@ -1,0 +1,25 @@
+#!/usr/bin/env bash
+# Issue 17's rooms: renders each room's grid (docs/worlds.md), builds its map
+# (--strict: every place standable), and runs the navigation benchmark in the
+# room and in its -changed variant (the map from the original).
+# Usage: scripts/eval-rooms.sh [RUNS] [OUT_DIR]   (default 20, target/eval-rooms; needs a release build)
+set -euo pipefail
+runs=${1:-20}
+out=${2:-target/eval-rooms}
+bin=./target/release/cataglyph
+mkdir -p "$out"
+room() { # name grid-args...
+  local name=$1; shift
+  [ -f "$out/$name/dataset.json" ] || $bin render grid --world "$name" "$@" --strict --out "$out/$name"
+  [ -f "$out/$name.sqlite" ] || $bin map build --dataset "$out/$name" --out "$out/$name.sqlite" --detector mser --edges grid --strict
+  for world in "$name" "$name-changed"; do
+    echo "## $world"
+    $bin eval navigate --map "$out/$name.sqlite" --world "$world" --runs "$runs" --seed 1 --json \
+      > "$out/$world.json" 2> "$out/$world.log"
+    python3 -c "import json,sys; d=json.load(open(sys.argv[1])); d.pop('details'); print(json.dumps(d))" "$out/$world.json"
+  done
+}
+room plain-room --nx 5 --ny 4 --spacing 1.0 --origin 1.0,1.0
+room tiled-hall --nx 7 --ny 3 --spacing 1.0 --origin 1.0,1.0
+room box-yard --nx 5 --ny 5 --spacing 1.0 --origin 1.0,1.0
+room office --nx 6 --ny 3 --spacing 1.0 --origin 1.0,2.0
