@@ -283,9 +283,6 @@ pub fn run(cmd: RenderCommand) -> Result<()> {
                     unreachable[0]
                 );
             }
-            for u in &unreachable {
-                eprintln!("warning: {u}");
-            }
             let bar = ProgressBar::new(u64::from(nx) * u64::from(ny)).with_style(
                 ProgressStyle::with_template(
                     "rendering [{bar:30}] {pos}/{len} panoramas ({elapsed}, {eta} left)",
@@ -299,6 +296,9 @@ pub fn run(cmd: RenderCommand) -> Result<()> {
                 })?)
             })?;
             bar.finish_and_clear();
+            for u in &unreachable {
+                eprintln!("warning: {u}");
+            }
             eprintln!(
                 "wrote {} panoramas of '{}' to {}",
                 ds.entries.len(),

@@ -74,7 +74,7 @@ impl std::fmt::Display for Unreachable {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         write!(
             f,
-            "place {} at ({:.2}, {:.2}) is {:.2} m from {}, less than the robot's radius {:.2} m: the robot cannot stand there",
+            "place {} at ({:.2}, {:.2}) is {:.3} m from {}, less than the robot's radius {:.3} m: the robot cannot stand there",
             self.name, self.x, self.y, self.clearance, self.obstacle, self.radius
         )
     }
