@@ -37,13 +37,16 @@ pub enum Cause {
     Lost,
     /// A camera frame without an image.
     Blind,
-    /// Legs blocked (a drive stopped by an obstacle) until no path or no
-    /// localisation was left.
+    /// Legs failed until no path or no localisation was left, most of them
+    /// blocked (a drive stopped by an obstacle); or the goal blocked at every
+    /// approach.
     Blocked,
     /// Out of time.
     Budget,
-    /// Arrivals that the signatures did not confirm until the loop gave up,
-    /// or an arrival confirmed more than [`REACHED_WITHIN`] from the goal.
+    /// Legs failed until no path or no localisation was left, most of them
+    /// arrivals that the signatures did not confirm (another place matched
+    /// better, or none); or an arrival confirmed more than
+    /// [`REACHED_WITHIN`] from the goal.
     Confirmation,
     /// Anything else (a map or configuration problem).
     Other,
@@ -53,7 +56,11 @@ impl Cause {
     /// The cause of a run that ended with `error` after legs that failed
     /// with `leg_failures`.
     fn of(error: &NavError, leg_failures: &[String]) -> Self {
-        let blocked = leg_failures.iter().any(|f| f.contains("blocked"));
+        let blocked_legs = leg_failures
+            .iter()
+            .filter(|f| f.contains("blocked"))
+            .count();
+        let blocked = blocked_legs > 0 && 2 * blocked_legs >= leg_failures.len();
         match error {
             NavError::Budget(_) => Cause::Budget,
             NavError::Lost(LostReason::Unreachable { .. }) => Cause::Blocked,
@@ -439,6 +446,17 @@ mod tests {
         let unconfirmed = NavError::Lost(LostReason::Unconfirmed(7));
         assert_eq!(Cause::of(&unconfirmed, &blocked), Cause::Blocked);
         assert_eq!(Cause::of(&unconfirmed, &[]), Cause::Confirmation);
+        // The legs' failures decide: mostly unconfirmed arrivals is
+        // confirmation, whatever one blocked drive.
+        let mixed: Vec<String> = [
+            "arrived where 3_1 matches better",
+            "no signature matches where the robot stopped",
+            "blocked after 0.08 m of a step",
+        ]
+        .map(String::from)
+        .to_vec();
+        assert_eq!(Cause::of(&unconfirmed, &mixed), Cause::Confirmation);
+        assert_eq!(Cause::of(&unconfirmed, &mixed[1..]), Cause::Blocked);
         assert_eq!(
             Cause::of(
                 &NavError::Budget(std::time::Duration::from_secs(1)),
