@@ -3,7 +3,7 @@
 use std::path::PathBuf;
 
 use anyhow::{bail, Context, Result};
-use cataglyph_app::world::{load_scene, load_world, unreachable_places, with_threads};
+use cataglyph_app::world::{load_scene, load_world, scene_of, unreachable_places, with_threads};
 use cataglyph_core::geometry::ImageGeometry;
 use cataglyph_core::Pinhole;
 use cataglyph_core::Pose2;
@@ -249,7 +249,8 @@ pub fn run(cmd: RenderCommand) -> Result<()> {
             strict,
             out,
         } => {
-            let scene = load_scene(&world.world)?;
+            let (plan, dir) = load_world(&world.world)?;
+            let scene = scene_of(&plan, dir.as_deref())?;
             let [w, l, _] = scene.size();
             let origin = match origin {
                 Some((x, y)) => [x, y],
@@ -269,7 +270,6 @@ pub fn run(cmd: RenderCommand) -> Result<()> {
                 geometry: camera.geometry()?,
                 supersample: Supersample::new(camera.supersample)?,
             };
-            let (plan, _) = load_world(&world.world)?;
             let places: Vec<(String, f64, f64)> = spec
                 .places()
                 .into_iter()

@@ -296,9 +296,12 @@ impl<'s> Site<'s> {
         if options.runs == 0 {
             bail!("--runs must be at least 1");
         }
+        let Some(first) = self.session.places.places().first() else {
+            bail!("the map has no place");
+        };
         self.session.check(&Job {
             config: options.config,
-            ..Job::new(self.session.places.places()[0].id)
+            ..Job::new(first.id)
         })?;
         let runtime = tokio::runtime::Builder::new_multi_thread()
             .worker_threads(2)

@@ -47,7 +47,7 @@ use cataglyph_sim::{
 };
 use serde::Serialize;
 
-use crate::runlog::{draw_run, wall_clock, Clock, LogReport, LogSpec, Logging, Probe, RunInfo};
+use crate::runlog::{draw_run, LogReport, LogSpec, Logging, Probes, RunInfo};
 use crate::world::{load_world, scene_of};
 
 /// Which robot runs the loop.
@@ -381,9 +381,10 @@ impl Session {
     /// Runs `job`: sets up its robot, navigates to the goal (stopping the robot
     /// on Ctrl-C), and shuts the robot down. `observer` sees every event.
     pub async fn run(&self, job: &Job, observer: Observer<'static>) -> Result<Outcome> {
+        // Checked before the log's file is created.
         self.check(job)?;
         let logging = Logging::start(&job.log).await?;
-        self.run_logged(job, observer, logging).await
+        self.dispatch(job, observer, logging).await
     }
 
     /// [`Session::run`] logging to `logging` (started by the caller, who may
@@ -395,6 +396,16 @@ impl Session {
         logging: Option<Logging>,
     ) -> Result<Outcome> {
         self.check(job)?;
+        self.dispatch(job, observer, logging).await
+    }
+
+    /// `job` on its robot, checked.
+    async fn dispatch(
+        &self,
+        job: &Job,
+        observer: Observer<'static>,
+        logging: Option<Logging>,
+    ) -> Result<Outcome> {
         match &job.robot {
             RobotSpec::Sim { world } => {
                 self.run_sim(job, world.as_deref(), observer, logging).await
@@ -474,15 +485,8 @@ impl Session {
         let mut source = self.sim_camera(&world, dir.as_deref(), robot.truth_source())?;
         let observer = match &logging {
             Some(l) => {
-                let (r, o, t) = (robot.clone(), robot.clone(), robot.clone());
-                let clock: Clock = Arc::new(move || nanos(r.now()));
-                let odometry: Probe = Box::new(move || o.state().pose);
-                let truth: Probe = Box::new(move || t.truth());
                 let info = self.run_info(job, "sim", name);
-                cataglyph_nav::both(
-                    observer,
-                    Box::new(l.watcher(info, clock, odometry, Some(truth))),
-                )
+                cataglyph_nav::both(observer, Box::new(l.watcher(info, Probes::sim(&robot))))
             }
             None => observer,
         };
@@ -522,15 +526,10 @@ impl Session {
         let robot = Arc::new(robot);
         let observer = match &logging {
             Some(l) => {
-                let (h, r, t) = (handle.clone(), robot.clone(), truth.clone());
-                let clock: Clock = Arc::new(move || nanos(h.now()));
-                let odometry: Probe = Box::new(move || r.state().pose);
-                let truth: Probe = Box::new(move || t());
+                let h = handle.clone();
+                let probes = Probes::pioneer_sim(move || h.now(), robot.clone(), truth.clone());
                 let info = self.run_info(job, "sim-p2os", name);
-                cataglyph_nav::both(
-                    observer,
-                    Box::new(l.watcher(info, clock, odometry, Some(truth))),
-                )
+                cataglyph_nav::both(observer, Box::new(l.watcher(info, probes)))
             }
             None => observer,
         };
@@ -589,13 +588,9 @@ impl Session {
         let (trajectory, observer) = recording(observer, move || r.state().pose);
         let observer = match &logging {
             Some(l) => {
-                let r = robot.clone();
-                let odometry: Probe = Box::new(move || r.state().pose);
                 let info = self.run_info(job, device, None);
-                cataglyph_nav::both(
-                    observer,
-                    Box::new(l.watcher(info, wall_clock(), odometry, None)),
-                )
+                let probes = Probes::robot(robot.clone());
+                cataglyph_nav::both(observer, Box::new(l.watcher(info, probes)))
             }
             None => observer,
         };
@@ -722,11 +717,6 @@ impl Session {
             &trajectory,
         )
     }
-}
-
-/// Nanoseconds of a simulated clock.
-pub(crate) fn nanos(d: Duration) -> u64 {
-    u64::try_from(d.as_nanos()).unwrap_or(u64::MAX)
 }
 
 /// The simulated robot's settings for `noise` and `seed`.

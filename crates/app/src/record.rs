@@ -57,9 +57,9 @@ use serde::{Deserialize, Serialize};
 use tokio::sync::mpsc;
 
 use crate::navigate::{
-    connect, nanos, robot_source, sim_robot_config, sweep_plan, Hardware, Lens, RobotSpec, SimNoise,
+    connect, robot_source, sim_robot_config, sweep_plan, Hardware, Lens, RobotSpec, SimNoise,
 };
-use crate::runlog::{wall_clock, LogReport, LogSpec, Logging, RunLog};
+use crate::runlog::{LogReport, LogSpec, Logging, Probes, RunLog};
 use crate::world::{load_world, scene_of};
 
 /// The recording's own file beside the data set: how it was begun, so that
@@ -436,14 +436,7 @@ async fn record_sim(
         source: Some(rendered_source(name)),
     };
     let truth = robot.truth_source();
-    let watcher = logging.map(|l| {
-        let (r, o, t) = (robot.clone(), robot.clone(), robot.clone());
-        l.recording_watcher(
-            Arc::new(move || nanos(r.now())),
-            Box::new(move || o.state().pose),
-            Some(Box::new(move || t.truth())),
-        )
-    });
+    let watcher = logging.map(|l| l.recording_watcher(Probes::sim(&robot)));
     let mut observer = logged(observer, watcher);
     interruptible(&robot, async {
         take_places(
@@ -508,12 +501,12 @@ async fn record_sim_p2os(
         source: Some(rendered_source(name)),
     };
     let watcher = logging.map(|l| {
-        let (h, r, t) = (handle.clone(), robot.clone(), truth.clone());
-        l.recording_watcher(
-            Arc::new(move || nanos(h.now())),
-            Box::new(move || r.state().pose),
-            Some(Box::new(move || t())),
-        )
+        let h = handle.clone();
+        l.recording_watcher(Probes::pioneer_sim(
+            move || h.now(),
+            robot.clone(),
+            truth.clone(),
+        ))
     });
     let mut observer = logged(observer, watcher);
     let result = interruptible(robot.as_ref(), async {
@@ -556,10 +549,7 @@ async fn record_robot(
                 "recorded by map record on {device}, poses from odometry"
             ))),
         };
-        let watcher = logging.map(|l| {
-            let r = robot.clone();
-            l.recording_watcher(wall_clock(), Box::new(move || r.state().pose), None)
-        });
+        let watcher = logging.map(|l| l.recording_watcher(Probes::robot(robot.clone())));
         let mut observer = logged(observer, watcher);
         interruptible(robot.as_ref(), async {
             take_places(

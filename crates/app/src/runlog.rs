@@ -13,6 +13,7 @@
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
+use std::time::Duration;
 
 use anyhow::{Context, Result};
 use cataglyph_core::Pose2;
@@ -25,6 +26,8 @@ use cataglyph_log::schema::{
 use cataglyph_log::{Channel, LogError, McapLog, Message, Recorder, Sink};
 use cataglyph_nav::navigator::{View, ViewPurpose, Watch};
 use cataglyph_nav::{NavEvent, NavMap, Panorama};
+use cataglyph_robot_api::MobileBase;
+use cataglyph_sim::{PoseSource, SimRobot};
 use serde::{Deserialize, Serialize};
 
 use crate::navigate::progress_line;
@@ -179,6 +182,56 @@ pub fn wall_clock() -> Clock {
 /// A pose read at the moment.
 pub type Probe = Box<dyn Fn() -> Pose2 + Send>;
 
+/// Where a run's log reads its times and poses.
+pub struct Probes {
+    /// The clock.
+    pub clock: Clock,
+    /// Odometry's pose.
+    pub odometry: Probe,
+    /// The true pose (simulation only).
+    pub truth: Option<Probe>,
+}
+
+impl Probes {
+    /// The simulated robot's: its simulated clock, its odometry, its truth.
+    pub fn sim(robot: &SimRobot) -> Self {
+        let (r, o, t) = (robot.clone(), robot.clone(), robot.clone());
+        Self {
+            clock: Arc::new(move || nanos(r.now())),
+            odometry: Box::new(move || o.state().pose),
+            truth: Some(Box::new(move || t.truth())),
+        }
+    }
+
+    /// A base driven against the Pioneer simulator: the simulator's clock
+    /// (`now`) and true pose, the base's odometry.
+    pub fn pioneer_sim(
+        now: impl Fn() -> Duration + Send + Sync + 'static,
+        base: Arc<dyn MobileBase>,
+        truth: PoseSource,
+    ) -> Self {
+        Self {
+            clock: Arc::new(move || nanos(now())),
+            odometry: Box::new(move || base.state().pose),
+            truth: Some(Box::new(move || truth())),
+        }
+    }
+
+    /// The robot: the wall clock and the base's odometry.
+    pub fn robot(base: Arc<dyn MobileBase>) -> Self {
+        Self {
+            clock: wall_clock(),
+            odometry: Box::new(move || base.state().pose),
+            truth: None,
+        }
+    }
+}
+
+/// Nanoseconds of a simulated clock.
+fn nanos(d: Duration) -> u64 {
+    u64::try_from(d.as_nanos()).unwrap_or(u64::MAX)
+}
+
 /// The sinks of a run's log, running: the file and the live server.
 pub struct Logging {
     recorder: Arc<Recorder>,
@@ -231,22 +284,16 @@ impl Logging {
         self.live.as_ref()
     }
 
-    /// A watcher of a run that logs here: `info` first, times by `clock`,
-    /// poses by `odometry` and (in simulation) `truth`.
-    pub fn watcher(
-        &self,
-        info: RunInfo,
-        clock: Clock,
-        odometry: Probe,
-        truth: Option<Probe>,
-    ) -> RunLog {
-        RunLog::new(self.recorder.clone(), Some(info), clock, odometry, truth)
+    /// A watcher of a run that logs here: `info` first, times and poses by
+    /// `probes`.
+    pub fn watcher(&self, info: RunInfo, probes: Probes) -> RunLog {
+        RunLog::new(self.recorder.clone(), Some(info), probes)
     }
 
     /// A watcher of a recording (`map record`) that logs here: feed it
     /// with [`RunLog::recording`].
-    pub fn recording_watcher(&self, clock: Clock, odometry: Probe, truth: Option<Probe>) -> RunLog {
-        RunLog::new(self.recorder.clone(), None, clock, odometry, truth)
+    pub fn recording_watcher(&self, probes: Probes) -> RunLog {
+        RunLog::new(self.recorder.clone(), None, probes)
     }
 
     /// Writes what is left, ends the file (its summary) and stops the live
@@ -351,9 +398,11 @@ impl RunLog {
     fn new(
         recorder: Arc<Recorder>,
         info: Option<RunInfo>,
-        clock: Clock,
-        odometry: Probe,
-        truth: Option<Probe>,
+        Probes {
+            clock,
+            odometry,
+            truth,
+        }: Probes,
     ) -> Self {
         let mut log = Self {
             recorder,
@@ -372,7 +421,7 @@ impl RunLog {
         };
         let t = (log.clock)();
         if let Some(info) = &info {
-            log.json(&log.channels.run.clone(), t, info);
+            log.json(&log.channels.run, t, info);
             log.map_scene(t, info);
         }
         log.poses(t);
@@ -385,9 +434,9 @@ impl RunLog {
     pub fn recording(&mut self, event: &RecordEvent) {
         let t = (self.clock)();
         self.poses(t);
-        self.json(&self.channels.events.clone(), t, event);
+        self.json(&self.channels.events, t, event);
         self.json(
-            &self.channels.log.clone(),
+            &self.channels.log,
             t,
             &schema::Log::new(t, Level::Info, "record", event.to_string()),
         );
@@ -433,13 +482,13 @@ impl RunLog {
             frame_id: MAP_FRAME.into(),
             pose: Pose::planar(p.x, p.y, p.heading),
         };
-        self.json(&self.channels.odometry.clone(), t, &in_map(odometry));
+        self.json(&self.channels.odometry, t, &in_map(odometry));
         if let Some(p) = truth {
-            self.json(&self.channels.truth.clone(), t, &in_map(p));
+            self.json(&self.channels.truth, t, &in_map(p));
         }
         let shown = truth.unwrap_or(odometry);
         self.json(
-            &self.channels.tf.clone(),
+            &self.channels.tf,
             t,
             &FrameTransform {
                 timestamp: stamp,
@@ -490,7 +539,7 @@ impl RunLog {
             ));
         }
         self.json(
-            &self.channels.paths.clone(),
+            &self.channels.paths,
             t,
             &SceneUpdate {
                 deletions: Vec::new(),
@@ -540,7 +589,7 @@ impl RunLog {
         let mut graph = line(t, "graph", points, GREY, 0.01, "place graph");
         graph.lines[0].kind = schema::LINE_LIST;
         self.json(
-            &self.channels.map.clone(),
+            &self.channels.map,
             t,
             &SceneUpdate {
                 deletions: Vec::new(),
@@ -556,7 +605,7 @@ impl RunLog {
             .map(|&(x, y)| Vector3 { x, y, z: 0.02 })
             .collect();
         self.json(
-            &self.channels.paths.clone(),
+            &self.channels.paths,
             t,
             &SceneUpdate {
                 deletions: Vec::new(),
@@ -577,7 +626,7 @@ impl RunLog {
             color: YELLOW,
         });
         self.json(
-            &self.channels.home.clone(),
+            &self.channels.home,
             t,
             &SceneUpdate {
                 deletions: Vec::new(),
@@ -625,7 +674,7 @@ impl RunLog {
             view.place.unwrap_or("no place")
         );
         self.json(
-            &self.channels.features.clone(),
+            &self.channels.features,
             t,
             &ImageAnnotations {
                 circles: Vec::new(),
@@ -715,7 +764,7 @@ impl Watch for RunLog {
     fn event(&mut self, event: &NavEvent) {
         let t = (self.clock)();
         self.poses(t);
-        self.json(&self.channels.events.clone(), t, event);
+        self.json(&self.channels.events, t, event);
         let (level, line) = match event {
             NavEvent::Stopped { reason } => (Level::Error, format!("stopped: {reason}")),
             NavEvent::Leg(l) if l.failure.is_some() => {
@@ -739,7 +788,7 @@ impl Watch for RunLog {
             _ => (Level::Info, progress_line(event).unwrap_or_default()),
         };
         self.json(
-            &self.channels.log.clone(),
+            &self.channels.log,
             t,
             &schema::Log::new(t, level, "navigate", line),
         );
@@ -924,23 +973,29 @@ pub fn draw_run(
 /// feature a dot, the matched ones larger and green. With the number of
 /// panoramas in the log.
 pub fn annotated_panorama(path: &Path, index: Option<usize>) -> Result<(image::RgbImage, usize)> {
-    let mut images: Vec<(u64, Vec<u8>)> = Vec::new();
+    // Only the chosen panorama is kept (the last one seen, without an
+    // index): a log holds hundreds of them.
+    let mut count = 0;
+    let mut chosen: Option<(u64, Vec<u8>)> = None;
     let mut notes: HashMap<u64, Vec<u8>> = HashMap::new();
     cataglyph_log::read::for_each_message(path, |m| match m.topic.as_str() {
-        topics::PANORAMA => images.push((m.time, m.data.clone())),
+        topics::PANORAMA => {
+            if index.is_none_or(|i| i == count) {
+                chosen = Some((m.time, m.data.clone()));
+            }
+            count += 1;
+        }
         topics::FEATURES => {
             notes.insert(m.time, m.data.clone());
         }
         _ => {}
     })?;
-    let count = images.len();
-    let chosen = match index {
-        Some(i) => images
-            .get(i)
-            .with_context(|| format!("{}: no panorama {i}; the log has {count}", path.display()))?,
-        None => images
-            .last()
-            .with_context(|| format!("{}: the log has no panorama", path.display()))?,
+    let chosen = match (chosen, index) {
+        (Some(c), _) => c,
+        (None, Some(i)) => {
+            anyhow::bail!("{}: no panorama {i}; the log has {count}", path.display())
+        }
+        (None, None) => anyhow::bail!("{}: the log has no panorama", path.display()),
     };
     let message: CompressedImage = serde_json::from_slice(&chosen.1)
         .with_context(|| format!("{}: a {} message", path.display(), topics::PANORAMA))?;

@@ -60,11 +60,17 @@ impl McapLog {
         }
     }
 
-    fn writer(&mut self) -> Result<&mut mcap::Writer<BufWriter<File>>, LogError> {
-        self.writer.as_mut().ok_or_else(|| LogError::Mcap {
-            path: self.path.clone(),
+    fn finished(path: &Path) -> LogError {
+        LogError::Mcap {
+            path: path.to_path_buf(),
             message: "the log was finished".into(),
-        })
+        }
+    }
+
+    fn writer(&mut self) -> Result<&mut mcap::Writer<BufWriter<File>>, LogError> {
+        self.writer
+            .as_mut()
+            .ok_or_else(|| Self::finished(&self.path))
     }
 
     /// The id of `channel`, declared (with its schema) on first use.
@@ -109,10 +115,11 @@ impl Sink for McapLog {
             log_time: message.time,
             publish_time: message.time,
         };
-        let path = self.path.clone();
-        self.writer()?
+        let path = &self.path;
+        let writer = self.writer.as_mut().ok_or_else(|| Self::finished(path))?;
+        writer
             .write_to_known_channel(&header, &message.data)
-            .map_err(|e| Self::error(&path, e))
+            .map_err(|e| Self::error(path, e))
     }
 
     fn flush(&mut self) -> Result<(), LogError> {

@@ -624,7 +624,7 @@ impl State<'_> {
                 at: 0,
                 base: data_start,
             };
-            let calculated = crc32(&records.data);
+            let calculated = crc32fast::hash(&records.data);
             if calculated != crc {
                 return corrupt(
                     at,
@@ -844,32 +844,6 @@ impl Fields<'_> {
     }
 }
 
-/// The CRC-32 (ISO-HDLC, as zlib's) that MCAP's chunks carry.
-fn crc32(data: &[u8]) -> u32 {
-    const TABLE: [u32; 256] = {
-        let mut table = [0; 256];
-        let mut i = 0;
-        while i < 256 {
-            let mut c = i as u32;
-            let mut k = 0;
-            while k < 8 {
-                c = if c & 1 != 0 {
-                    0xedb8_8320 ^ (c >> 1)
-                } else {
-                    c >> 1
-                };
-                k += 1;
-            }
-            table[i] = c;
-            i += 1;
-        }
-        table
-    };
-    !data.iter().fold(!0u32, |c, &b| {
-        TABLE[((c ^ u32::from(b)) & 0xff) as usize] ^ (c >> 8)
-    })
-}
-
 // ---------------------------------------------------------------------------
 // The report.
 
@@ -1033,7 +1007,14 @@ mod tests {
         body.extend(0u64.to_le_bytes());
         body.extend(0u64.to_le_bytes());
         body.extend((records.len() as u64).to_le_bytes());
-        body.extend(if with_crc { crc32(records) } else { 0 }.to_le_bytes());
+        body.extend(
+            if with_crc {
+                crc32fast::hash(records)
+            } else {
+                0
+            }
+            .to_le_bytes(),
+        );
         body.extend(string(""));
         body.extend((records.len() as u64).to_le_bytes());
         body.extend_from_slice(records);
@@ -1049,12 +1030,6 @@ mod tests {
         let read = read_log(&path);
         std::fs::remove_file(&path).unwrap();
         read
-    }
-
-    #[test]
-    fn crc32_is_zlibs() {
-        assert_eq!(crc32(b"123456789"), 0xcbf4_3926);
-        assert_eq!(crc32(b""), 0);
     }
 
     #[test]
