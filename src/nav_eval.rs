@@ -28,6 +28,10 @@ pub struct NavEvalArgs {
     /// The homing signal of the legs (see `navigate --help`).
     #[arg(long, default_value = "essential")]
     homing: HomingSignal,
+    /// Fire the simulated robot's sonar and steer round what it hears
+    /// (see `navigate --help`).
+    #[arg(long)]
+    sonar: bool,
     /// Print the row as JSON (with every run under "details") instead of text.
     #[arg(long)]
     json: bool,
@@ -47,6 +51,7 @@ pub fn run(args: NavEvalArgs) -> Result<()> {
             signal: args.homing,
             ..NavConfig::default()
         },
+        sonar: args.sonar,
         ..NavEvalOptions::default()
     };
     let (runs, row) = site.evaluate(&options, |r| eprintln!("{} {r}", site.world.name))?;
@@ -65,6 +70,12 @@ pub fn run(args: NavEvalArgs) -> Result<()> {
             row.p90_final_m,
             row.median_path_ratio
         );
+        if args.sonar {
+            println!(
+                "  sonar: {} detours, {} drives against an obstacle",
+                row.detours, row.contacts
+            );
+        }
         for (cause, n) in &row.failures_by_cause {
             println!(
                 "  {n} missed: {}",

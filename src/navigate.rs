@@ -98,6 +98,12 @@ pub struct NavigateArgs {
     /// robot's time.
     #[arg(long, value_name = "ADDR", num_args = 0..=1, default_missing_value = DEFAULT_LIVE)]
     live: Option<String>,
+    /// Fire the robot's sonar ring (the simulated robot's and the Pioneer
+    /// simulator's hear the world's walls and boxes) and steer each homing
+    /// step round what it hears: slow down, stop short of an echo, take the
+    /// free direction nearest the homing one.
+    #[arg(long)]
+    sonar: bool,
     /// Print the summary as JSON instead of text.
     #[arg(long)]
     json: bool,
@@ -180,6 +186,7 @@ pub fn run(args: NavigateArgs) -> Result<()> {
             record: args.record.clone(),
             live: args.live.clone(),
         },
+        sonar: args.sonar,
     };
     let runtime = tokio::runtime::Builder::new_multi_thread()
         .worker_threads(2)

@@ -20,6 +20,7 @@ use cataglyph_nav::{
     HeadingMode, HeadingSource, HomingSignal, LostReason, NavConfig, NavError, NavEvent,
     NavFailure, NavReport, PanoramicCamera,
 };
+use cataglyph_render::world::{Block, Surface};
 use cataglyph_render::{Scene, World};
 use cataglyph_robot::sim_link::spawn_pty;
 use cataglyph_robot::sim_pioneer::{PioneerSim, PioneerSimConfig};
@@ -494,6 +495,72 @@ fn twenty_navigations_on_each_bundled_map() {
     }
 }
 
+/// The office of `docs/worlds.md`, rendered and built as
+/// `scripts/eval-rooms.sh` renders and builds it (6 x 3 places 1 m apart,
+/// MSER, every place standable), opened in `world` (the office or its
+/// changed variant).
+fn office(world: &str) -> Lab {
+    let dir = common::temp("navigation-office");
+    let grid = dir.join("grid");
+    common::ok(&common::cataglyph(&[
+        "render",
+        "grid",
+        "--world",
+        "office",
+        "--nx",
+        "6",
+        "--ny",
+        "3",
+        "--spacing",
+        "1.0",
+        "--origin",
+        "1.0,2.0",
+        "--strict",
+        "--out",
+        grid.to_str().unwrap(),
+    ]));
+    let map = dir.join("office.sqlite");
+    common::ok(&common::map_build(
+        &grid,
+        &map,
+        &["--detector", "mser", "--edges", "grid", "--strict"],
+    ));
+    let mut lab = site(&map);
+    lab.world = cataglyph_render::presets::load(world).unwrap();
+    lab.scene = Arc::new(cataglyph_app::world::scene_of(&lab.world, None).unwrap());
+    lab
+}
+
+/// Issue 17's sonar, measured: twenty runs of seed 1 with the sonar on, on
+/// both bundled maps and in the changed office (boxes moved, a box dropped
+/// on a leg, the map from the original): no drive ever ends against an
+/// obstacle, and the goals are reached as the issue asks (19 of 20 on the
+/// bundled maps, 17 of 20 in a changed world).
+#[test]
+#[ignore = "a measurement for docs/evaluation.md (about 10 minutes); make eval-navigation"]
+fn twenty_navigations_with_the_sonar() {
+    for (lab, least) in [
+        (lab(), 19),
+        (square_room(), 19),
+        (office("office-changed"), 17),
+    ] {
+        let options = NavEvalOptions {
+            runs: 20,
+            seed: 1,
+            sonar: true,
+            ..NavEvalOptions::default()
+        };
+        let (_, row) = lab
+            .site()
+            .evaluate(&options, |r| println!("{} sonar {r}", lab.world.name))
+            .unwrap();
+        println!("{}", serde_json::to_string(&row).unwrap());
+        assert_eq!(row.contacts, 0, "{row:?}");
+        assert!(row.detours > 0, "{row:?}");
+        assert!(row.reached >= least, "{row:?}");
+    }
+}
+
 /// Issue 17's run in the lab (1_7 to 3_5, seed 109): the straight leg from
 /// 1_5 to 2_5 passes 0.2 m from the column. The robot meets it at most once
 /// and reaches the goal (at the issue's filing it drove into it seven times
@@ -519,6 +586,90 @@ fn the_column_in_the_lab_is_met_at_most_once() {
         .filter(|l| l.failure.as_deref().is_some_and(|f| f.contains("blocked")))
         .count();
     assert!(blocked <= 1, "{:?}", report.legs);
+}
+
+/// With the sonar on, a box dropped after the map was made, in the middle
+/// of the straight leg from 1_5 to 2_5 (the run above), is heard and driven
+/// round: the robot never touches it (nor the column), turns off the homing
+/// direction at least once, and reaches the goal.
+#[test]
+fn with_the_sonar_a_box_dropped_on_a_leg_is_driven_round() {
+    let lab = lab();
+    let (a, b) = (lab.pose("1_5"), lab.pose("2_5"));
+    let mut world = lab.world.clone();
+    let grey = Surface::Color { color: 0.45 };
+    world.boxes.push(Block {
+        name: "dropped box".into(),
+        center: [(a.x + b.x) / 2.0, (a.y + b.y) / 2.0],
+        size: [0.4, 0.4, 0.45],
+        z: 0.0,
+        yaw_deg: 20.0,
+        sides: grey.clone(),
+        top: grey,
+        faces: Default::default(),
+    });
+    let changed = Lab {
+        scene: Arc::new(cataglyph_app::world::scene_of(&world, None).unwrap()),
+        world,
+        session: lab.session,
+    };
+    let goal = changed.session.resolve("3_5").unwrap();
+    let job = Job {
+        config: NavConfig {
+            seed: 109,
+            ..NavConfig::default()
+        },
+        start: Some(Pose2::new(7.149, 7.957, 61.3f64.to_radians())),
+        seed: 109,
+        sonar: true,
+        ..Job::new(goal)
+    };
+    let robot = changed.session.sim_robot(&changed.world, &job).unwrap();
+    let mut camera = changed.camera(robot.truth_source());
+    let result = runtime().block_on(changed.session.drive(&job, &robot, &mut camera, None));
+    let report = match &result {
+        Ok(r) => r.clone(),
+        Err(f) => (*f.report).clone(),
+    };
+    let contacts: Vec<&str> = report
+        .legs
+        .iter()
+        .filter_map(|l| l.failure.as_deref())
+        .filter(|f| f.starts_with("blocked after"))
+        .collect();
+    assert!(contacts.is_empty(), "{contacts:?}");
+    let sonar: Vec<_> = report
+        .events
+        .iter()
+        .filter_map(|e| match e {
+            NavEvent::Step { sonar, .. } => *sonar,
+            _ => None,
+        })
+        .collect();
+    assert!(
+        !sonar.is_empty(),
+        "every step says what the sonar made of it"
+    );
+    assert!(
+        sonar.iter().any(|s| s.detour),
+        "the box was heard and gone round"
+    );
+    // Never against anything: no tick of the trajectory stalled.
+    let floor = robot.floorplan();
+    let closest = robot
+        .trajectory()
+        .iter()
+        .map(|p| floor.clearance(p.x, p.y))
+        .fold(f64::INFINITY, f64::min);
+    assert!(closest > 0.25 + 1e-3, "came within {closest:.4} m");
+    let end = robot.truth();
+    let g = changed.pose("3_5");
+    let distance = (end.x - g.x).hypot(end.y - g.y);
+    assert!(
+        result.is_ok() && distance <= 0.3,
+        "{:?}, {distance:.3} m from 3_5",
+        result.err().map(|f| f.error)
+    );
 }
 
 /// The square room's 3_0 and 4_0 are closer to the desk than the robot's

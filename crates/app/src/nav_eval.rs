@@ -14,7 +14,7 @@ use std::sync::Arc;
 
 use anyhow::{bail, Result};
 use cataglyph_core::{PlaceId, Pose2};
-use cataglyph_nav::{LostReason, NavConfig, NavError};
+use cataglyph_nav::{LostReason, NavConfig, NavError, NavEvent};
 use cataglyph_render::{Scene, World};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -25,6 +25,9 @@ use crate::world::scene_of;
 
 /// A run has reached its goal when it ends this close to it, metres.
 pub const REACHED_WITHIN: f64 = 0.3;
+
+/// How the loop words a leg that a drive against an obstacle ended.
+const CONTACT: &str = "blocked after";
 
 /// The fewest edges between a pair's start place and its goal.
 pub const MIN_EDGES: usize = 4;
@@ -112,6 +115,10 @@ pub struct NavRun {
     pub failure: Option<String>,
     /// Why legs failed, in order.
     pub leg_failures: Vec<String>,
+    /// Drives that ended against an obstacle (a stalled wheel, a bumper).
+    pub contacts: usize,
+    /// Steps the sonar turned off the homing direction, round an echo.
+    pub detours: usize,
 }
 
 /// What the runs in one world come to.
@@ -131,6 +138,10 @@ pub struct NavEvalRow {
     pub median_path_ratio: f64,
     /// The misses by cause.
     pub failures_by_cause: BTreeMap<Cause, usize>,
+    /// Drives of all the runs that ended against an obstacle.
+    pub contacts: usize,
+    /// Steps of all the runs that the sonar turned round an echo.
+    pub detours: usize,
 }
 
 /// What to run.
@@ -146,6 +157,8 @@ pub struct NavEvalOptions {
     pub config: NavConfig,
     /// The simulated robot's noise.
     pub noise: SimNoise,
+    /// Fire the simulated robot's sonar and avoid by it ([`Job::sonar`]).
+    pub sonar: bool,
 }
 
 impl Default for NavEvalOptions {
@@ -158,6 +171,7 @@ impl Default for NavEvalOptions {
             world: None,
             config: NavConfig::default(),
             noise: SimNoise::default(),
+            sonar: false,
         }
     }
 }
@@ -243,6 +257,7 @@ impl<'s> Site<'s> {
             start: Some(start),
             noise: options.noise.clone(),
             seed: index as u64,
+            sonar: options.sonar,
             ..Job::new(goal)
         };
         let robot = session.sim_robot(&self.world, &job)?;
@@ -263,6 +278,15 @@ impl<'s> Site<'s> {
             .iter()
             .filter_map(|l| l.failure.clone())
             .collect();
+        let contacts = leg_failures
+            .iter()
+            .filter(|f| f.starts_with(CONTACT))
+            .count();
+        let detours = report
+            .events
+            .iter()
+            .filter(|e| matches!(e, NavEvent::Step { sonar: Some(s), .. } if s.detour))
+            .count();
         let cause = match (&error, reached) {
             (_, true) => None,
             (Some(e), false) => Some(Cause::of(e, &leg_failures)),
@@ -284,6 +308,8 @@ impl<'s> Site<'s> {
             cause,
             failure: error.map(|e| e.to_string()),
             leg_failures,
+            contacts,
+            detours,
         })
     }
 
@@ -359,6 +385,8 @@ pub fn row(world: &str, runs: &[NavRun]) -> NavEvalRow {
         p90_final_m: quantile(&finals, 0.9),
         median_path_ratio: quantile(&ratios, 0.5),
         failures_by_cause,
+        contacts: runs.iter().map(|r| r.contacts).sum(),
+        detours: runs.iter().map(|r| r.detours).sum(),
     }
 }
 
@@ -416,6 +444,8 @@ mod tests {
             cause,
             failure: None,
             leg_failures: Vec::new(),
+            contacts: 0,
+            detours: 0,
         }
     }
 

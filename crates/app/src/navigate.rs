@@ -42,8 +42,8 @@ use cataglyph_robot::{P2osConfig, P2osRobot, Ptu46, PtuConfig};
 use cataglyph_robot_api::acquisition::SweepPlan;
 use cataglyph_robot_api::{Camera, Compass, MobileBase};
 use cataglyph_sim::{
-    CompassFaults, CompassNoise, OdometryNoise, PanoramaCameraConfig, PoseSource,
-    SimPanoramaCamera, SimRobot, SimRobotConfig,
+    CompassFaults, CompassNoise, Floorplan, OdometryNoise, PanoramaCameraConfig, PoseSource,
+    SimPanoramaCamera, SimRobot, SimRobotConfig, SimSonar, SonarNoise,
 };
 use serde::Serialize;
 
@@ -160,6 +160,10 @@ pub struct Job {
     pub seed: u64,
     /// Where the run is logged (an MCAP file, a live Foxglove server).
     pub log: LogSpec,
+    /// Fire the sonar ring (the simulated robot's, the Pioneer simulator's
+    /// hearing the world, the robot's) so that the loop avoids what it
+    /// hears ([`NavConfig::avoid`]); off by default.
+    pub sonar: bool,
 }
 
 impl Job {
@@ -176,6 +180,7 @@ impl Job {
             noise: SimNoise::default(),
             seed: 1,
             log: LogSpec::default(),
+            sonar: false,
         }
     }
 }
@@ -374,7 +379,8 @@ impl Session {
 
     /// The simulated robot of `job` in `world`.
     pub fn sim_robot(&self, world: &World, job: &Job) -> Result<SimRobot> {
-        let config = sim_robot_config(&job.noise, job.seed);
+        let mut config = sim_robot_config(&job.noise, job.seed);
+        config.sonar = job.sonar.then(SonarNoise::default);
         Ok(SimRobot::new(world, self.start_pose(job.start)?, config)?)
     }
 
@@ -510,14 +516,23 @@ impl Session {
     ) -> Result<Outcome> {
         let name = self.world_name(world);
         let (world, dir) = self.sim_world(world)?;
-        let sim = PioneerSim::new(PioneerSimConfig {
+        let mut sim = PioneerSim::new(PioneerSimConfig {
             start: self.start_pose(job.start)?,
             compass: job.noise.compass_faults.clone(),
             ..PioneerSimConfig::default()
         })
         .context("the Pioneer simulator refused its configuration")?;
+        if job.sonar {
+            // The simulator's sonar hears the world the cameras render.
+            let floor = Floorplan::from_world(&world, SimRobotConfig::default().height)?;
+            sim = sim.with_sonar(Box::new(SimSonar::new(
+                floor,
+                SonarNoise::default(),
+                job.seed,
+            )?));
+        }
         let handle = Arc::new(spawn_pty(sim, job.seed).context("opening a pseudo-terminal")?);
-        let robot = connect(handle.address()).await?;
+        let robot = connect(handle.address(), job.sonar).await?;
         let h = handle.clone();
         let truth: PoseSource = Arc::new(move || h.with(|s| s.truth()));
         let mut source = self.sim_camera(&world, dir.as_deref(), truth.clone())?;
@@ -576,7 +591,7 @@ impl Session {
         logging: Option<Logging>,
     ) -> Result<Outcome> {
         let lens = Lens::of(&job.hardware, || self.geometry())?;
-        let robot = Arc::new(connect(device).await?);
+        let robot = Arc::new(connect(device, job.sonar).await?);
         let mut source = robot_source(
             &lens,
             robot.clone(),
@@ -842,12 +857,14 @@ pub(crate) async fn robot_source(
     })
 }
 
-/// The P2OS driver on `address`, sending STOP and CLOSE by itself on Ctrl-C.
-pub(crate) async fn connect(address: &str) -> Result<P2osRobot> {
+/// The P2OS driver on `address`, sending STOP and CLOSE by itself on Ctrl-C,
+/// its sonar on when `sonar`.
+pub(crate) async fn connect(address: &str, sonar: bool) -> Result<P2osRobot> {
     Ok(P2osRobot::connect(
         address,
         P2osConfig {
             stop_on_ctrl_c: true,
+            sonar,
             ..P2osConfig::default()
         },
     )

@@ -472,7 +472,7 @@ async fn record_sim_p2os(
         spawn_pty(PtuSim::new(PtuSimConfig::default()), job.seed)
             .context("opening a pseudo-terminal")?,
     );
-    let robot = Arc::new(connect(handle.address()).await?);
+    let robot = Arc::new(connect(handle.address(), false).await?);
     let ptu = Ptu46::connect(ptu_handle.address(), PtuConfig::default()).await?;
     let h = handle.clone();
     let truth: PoseSource = Arc::new(move || h.with(|s| s.truth()));
@@ -540,7 +540,7 @@ async fn record_robot(
             "a camera that takes whole panoramas needs --geometry FILE (the image geometry, as in a data set's dataset.json); a camera on a pan-tilt unit needs --ptu DEVICE and --focal PIXELS",
         )
     })?;
-    let robot = Arc::new(connect(device).await?);
+    let robot = Arc::new(connect(device, false).await?);
     let result = async {
         let mut source = robot_source(&lens, robot.clone(), extractor(), None).await?;
         let info = DatasetInfo {

@@ -224,6 +224,12 @@ pub enum ConfigProblem {
     /// A speed that is not positive.
     #[error("speeds must be positive")]
     Speeds,
+    /// Avoidance settings that cannot work.
+    #[error("avoidance: the radius and the resolution must be positive, the clearance and the stop gap not negative, the detour within 180 degrees")]
+    Avoidance,
+    /// The base's sonar ring cannot work: why.
+    #[error("sonar ring: {0}")]
+    SonarRing(String),
     /// Heading settings that cannot work.
     #[error(
         "heading: the odometry distance and the gate must be positive, the bias gain within (0, 1]"

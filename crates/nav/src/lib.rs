@@ -13,6 +13,8 @@
 //! - [`source`]: where panoramas come from ([`PanoramaSource`]): a panoramic
 //!   camera, or a pan-tilt sweep ([`sweep`]);
 //! - [`motion`]: turning and driving a distance with velocity commands;
+//! - [`avoid`]: the sonar's reactive layer under the homing step: the way
+//!   round what the ring hears, and drives that stop short of it;
 //! - [`camera`]: how the map's panoramas were taken ([`MapCamera`]);
 //! - [`heading`]: the heading the loop steers by: the magnetic compass,
 //!   fixes from the images (the verified geometry, the image-difference
@@ -22,6 +24,7 @@
 //! - [`navigator`]: the loop ([`Navigator`]), its events and report.
 #![deny(missing_docs)]
 
+pub mod avoid;
 pub mod camera;
 mod error;
 pub mod heading;
@@ -36,7 +39,7 @@ pub use error::{BlindFrame, ConfigProblem, LostReason, MapProblem, NavError};
 pub use heading::{HeadingMode, HeadingSource, HeadingTracker};
 pub use navigator::{
     both, on_events, HomingSignal, LegReport, NavConfig, NavEvent, NavFailure, NavReport,
-    Navigator, Robot, View, ViewPurpose, Watch,
+    Navigator, Robot, SonarStep, View, ViewPurpose, Watch,
 };
 pub use places::{NavMap, NavPlace};
 pub use source::{Observation, Panorama, PanoramaSource, PanoramicCamera};

@@ -18,6 +18,7 @@ use cataglyph_core::angle::wrap_pi;
 use cataglyph_robot_api::MotionLimits;
 use cataglyph_robot_api::{BaseState, DeviceError, LinkState, MobileBase};
 
+use crate::avoid::Guard;
 use crate::{ConfigProblem, LostReason, NavError};
 
 /// How the base drives a homing step.
@@ -81,6 +82,18 @@ pub enum DriveOutcome {
     /// A wheel stalled or a bumper touched after this many metres: the robot
     /// stopped against something.
     Blocked(f64),
+    /// The sonar heard something ahead: the robot stopped short of it, at
+    /// rest, after this many metres (a guarded drive only).
+    Obstructed(f64),
+}
+
+impl DriveOutcome {
+    /// The metres driven, however it ended.
+    pub fn driven(&self) -> f64 {
+        match *self {
+            DriveOutcome::Done(d) | DriveOutcome::Blocked(d) | DriveOutcome::Obstructed(d) => d,
+        }
+    }
 }
 
 /// The link state as an error, when it is not up.
@@ -101,7 +114,12 @@ fn resting(s: &BaseState) -> bool {
     s.velocity.abs() < REST_SPEED && s.rot_velocity.abs() < REST_TURN_RATE
 }
 
-async fn next_state(base: &dyn MobileBase, cfg: &DriveConfig) -> Result<BaseState, NavError> {
+/// The next state of the base within the drive's state timeout, an error
+/// when the link is down.
+pub(crate) async fn next_state(
+    base: &dyn MobileBase,
+    cfg: &DriveConfig,
+) -> Result<BaseState, NavError> {
     let s = tokio::time::timeout(cfg.state_timeout, base.next_state())
         .await
         .map_err(|_| LostReason::NoState(cfg.state_timeout))??;
@@ -176,6 +194,20 @@ pub async fn drive(
     distance: f64,
     cfg: &DriveConfig,
 ) -> Result<DriveOutcome, NavError> {
+    drive_guarded(base, distance, cfg, None).await
+}
+
+/// [`drive`], watched by the sonar when `guard` is given: at every state
+/// the drive's end is brought in to where it must stand short of the echoes
+/// ahead ([`Guard::ahead`]), so that the braking plan slows the base down
+/// and stops it before contact; a drive that had to stand short of its
+/// distance reports [`DriveOutcome::Obstructed`].
+pub async fn drive_guarded(
+    base: &dyn MobileBase,
+    distance: f64,
+    cfg: &DriveConfig,
+    guard: Option<&Guard>,
+) -> Result<DriveOutcome, NavError> {
     if !distance.is_finite() {
         return Err(ConfigProblem::Distance(distance).into());
     }
@@ -206,7 +238,12 @@ pub async fn drive(
     // thought creeps the rest, rather than speeding up again.
     let mut ceiling = cfg.speed;
     let outcome = loop {
-        let remaining = target - covered;
+        // What the sonar leaves of the way (never more than the distance).
+        let heard = guard.map(|g| g.ahead(&s, direction < 0.0));
+        let remaining = match heard {
+            Some(free) => (target - covered).min(free),
+            None => target - covered,
+        };
         let speed = direction * s.velocity;
         // The fastest command from which a stop at the next state still
         // ends before the crept stretch, on the cautious plan; no slower
@@ -220,7 +257,12 @@ pub async fn drive(
         let now = remaining - limits.stopping_distance(speed, commanded);
         let next = remaining - limits.stop_after_next(speed, commanded, v);
         if now <= DONE_WITHIN || now.abs() + DONE_WITHIN < next.abs() {
-            break DriveOutcome::Done(covered);
+            let short = heard.is_some_and(|free| free < target - covered);
+            break if short {
+                DriveOutcome::Obstructed(covered)
+            } else {
+                DriveOutcome::Done(covered)
+            };
         }
         base.set_velocity(direction * v, 0.0).await?;
         commanded = v;
@@ -246,6 +288,7 @@ pub async fn drive(
     Ok(match outcome {
         DriveOutcome::Done(_) => DriveOutcome::Done(covered),
         DriveOutcome::Blocked(_) => DriveOutcome::Blocked(covered),
+        DriveOutcome::Obstructed(_) => DriveOutcome::Obstructed(covered),
     })
 }
 

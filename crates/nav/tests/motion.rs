@@ -8,12 +8,13 @@ use std::sync::Mutex;
 use std::time::Duration;
 
 use cataglyph_core::Pose2;
-use cataglyph_nav::motion::{drive, turn, turn_in_place, DriveConfig, DriveOutcome};
+use cataglyph_nav::avoid::{AvoidConfig, Guard};
+use cataglyph_nav::motion::{drive, drive_guarded, turn, turn_in_place, DriveConfig, DriveOutcome};
 use cataglyph_nav::NavError;
 use cataglyph_render::presets;
 use cataglyph_robot_api::MotionLimits;
 use cataglyph_robot_api::{BaseState, BoxFuture, DeviceResult, MobileBase};
-use cataglyph_sim::{OdometryNoise, SimFaults, SimRobot, SimRobotConfig};
+use cataglyph_sim::{OdometryNoise, SimFaults, SimRobot, SimRobotConfig, SonarNoise};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
@@ -101,6 +102,47 @@ fn a_wall_blocks_the_drive() {
         "{out:?}"
     );
     assert!(r.is_stopped());
+}
+
+#[test]
+fn the_sonar_stops_the_drive_short_of_the_wall() {
+    // Facing the south wall from 1.5 m, told to drive 2 m, with the sonar
+    // (the default errors, missed echoes too) guarding the drive.
+    let world = presets::load("robot-lab").unwrap();
+    for seed in 0..5 {
+        let r = SimRobot::new(
+            &world,
+            Pose2::new(7.0, 1.5, -std::f64::consts::FRAC_PI_2),
+            SimRobotConfig {
+                sonar: Some(SonarNoise::default()),
+                seed,
+                ..SimRobotConfig::default()
+            },
+        )
+        .unwrap();
+        let guard = Guard::of_base(&r, AvoidConfig::default())
+            .unwrap()
+            .expect("the sonar is on");
+        let cfg = DriveConfig::default();
+        run(guard.settle(&r, &cfg)).unwrap();
+        let out = run(drive_guarded(&r, 2.0, &cfg, Some(&guard))).unwrap();
+        // It stood short, at rest, never touching: the disc's edge about
+        // the stop gap from the wall.
+        let DriveOutcome::Obstructed(d) = out else {
+            panic!("seed {seed}: {out:?}");
+        };
+        let gap = r.truth().y - 0.25;
+        assert!(
+            d > 1.0 && gap > 0.05 && gap < 0.2,
+            "seed {seed}: {d} m, gap {gap}"
+        );
+        assert!(r.is_stopped());
+        assert!(r.trajectory().len() > 10);
+    }
+    // Without a guard the same drive runs into the wall.
+    let r = robot(Pose2::new(7.0, 1.5, -std::f64::consts::FRAC_PI_2));
+    let out = run(drive(&r, 2.0, &DriveConfig::default())).unwrap();
+    assert!(matches!(out, DriveOutcome::Blocked(_)), "{out:?}");
 }
 
 #[test]

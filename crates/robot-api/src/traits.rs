@@ -13,6 +13,7 @@ use cataglyph_core::Pose2;
 use serde::Serialize;
 
 use crate::error::DeviceResult as Result;
+use crate::sonar::SonarRing;
 
 /// A boxed, sendable future: what the traits' waiting methods return.
 pub type BoxFuture<'a, T> = Pin<Box<dyn Future<Output = T> + Send + 'a>>;
@@ -200,6 +201,12 @@ pub trait MobileBase: Send + Sync {
     /// 2AT with its firmware's defaults ([`MotionLimits::P2AT`]).
     fn motion_limits(&self) -> MotionLimits {
         MotionLimits::P2AT
+    }
+    /// The sonar ring whose ranges [`BaseState::sonar`] carries, when the
+    /// base has one and fires it; `None` (the default) for a base without
+    /// sonar, or with its sonar off.
+    fn sonar_ring(&self) -> Option<SonarRing> {
+        None
     }
 }
 

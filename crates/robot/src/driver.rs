@@ -20,10 +20,10 @@ use crate::handshake::{connect, write_command, Connected, P2osConfig};
 use crate::identity::{RobotConfig, RobotIdentity, CONFIG_ID};
 use crate::sip::{Odometry, RobotParams, Sip, FLAG_ESTOP, FLAG_MOTORS};
 use crate::transport::{Endpoint, Link};
-use cataglyph_robot_api::MotionLimits;
 use cataglyph_robot_api::{
     BaseState, BoxFuture, Compass, DeviceError, DeviceResult, LinkState, MobileBase,
 };
+use cataglyph_robot_api::{MotionLimits, SonarRing};
 
 /// Margins of the check that refuses SIPs a robot cannot have sent: speeds
 /// beyond 1.5 times the top speeds, plus slack for bunched arrivals.
@@ -543,6 +543,13 @@ impl MobileBase for P2osRobot {
     /// at the serial rate (none over TCP).
     fn motion_limits(&self) -> MotionLimits {
         *self.shared.limits.lock().unwrap()
+    }
+
+    /// The P2AT's ring ([`SonarRing::p2at`]) when the sonar was turned on
+    /// at the handshake ([`P2osConfig::sonar`]): every subclass the driver
+    /// knows is a P2AT.
+    fn sonar_ring(&self) -> Option<SonarRing> {
+        self.config.sonar.then(SonarRing::p2at)
     }
 }
 

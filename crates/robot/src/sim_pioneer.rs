@@ -9,11 +9,13 @@
 //! so tests step it; [`crate::sim_link`] runs it on a pseudo-terminal or TCP.
 
 use std::f64::consts::TAU;
+use std::sync::{Arc, Mutex};
 use std::time::Duration;
 
 use cataglyph_core::angle::{wrap_pi, wrap_two_pi};
 use cataglyph_core::Pose2;
 use cataglyph_robot_api::compass::{CompassFaultState, CompassFaults};
+use cataglyph_robot_api::SonarRanger;
 
 use crate::codec::{Packet, StreamDecoder};
 use crate::commands::{Command, SYNC0, SYNC1, SYNC2};
@@ -145,6 +147,17 @@ enum Rotation {
     Heading(f64),
 }
 
+/// What the simulator's sonar hears ([`PioneerSim::with_sonar`]), shared
+/// by its clones.
+#[derive(Clone)]
+struct Ranger(Arc<Mutex<Box<dyn SonarRanger>>>);
+
+impl std::fmt::Debug for Ranger {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str("Ranger")
+    }
+}
+
 /// The simulated robot.
 #[derive(Debug, Clone)]
 pub struct PioneerSim {
@@ -167,6 +180,7 @@ pub struct PioneerSim {
     estop: bool,
     sonar: bool,
     sonar_cursor: u8,
+    ranger: Option<Ranger>,
     last_command: Duration,
     watchdog_tripped: bool,
     watchdog_trips: u64,
@@ -254,6 +268,7 @@ impl PioneerSim {
             estop: false,
             sonar: false,
             sonar_cursor: 0,
+            ranger: None,
             last_command: Duration::ZERO,
             watchdog_tripped: false,
             watchdog_trips: 0,
@@ -266,6 +281,16 @@ impl PioneerSim {
             aux: AuxPort::new(cfg.aux_ptu.clone().map(PtuSim::new)),
             cfg,
         })
+    }
+
+    /// The simulator with its sonar hearing what `ranger` says at the true
+    /// pose (the world's walls and boxes, from `cataglyph-sim`'s
+    /// `SimSonar`), instead of open floor; a reading without an echo is the
+    /// ranger's maximum range. The sonar still answers only once the SONAR
+    /// command turned it on.
+    pub fn with_sonar(mut self, ranger: Box<dyn SonarRanger>) -> PioneerSim {
+        self.ranger = Some(Ranger(Arc::new(Mutex::new(ranger))));
+        self
     }
 
     /// The PTU-46 on the auxiliary port, if one is plugged in, as of the last
@@ -645,7 +670,17 @@ impl PioneerSim {
             (0..SONAR_PER_SIP)
                 .map(|k| {
                     let n = (self.sonar_cursor + k) % 16;
-                    (n, (FREE_RANGE_MM / p.range_conv_mm).min(65535.0) as u16)
+                    // The world's range where a ranger hears it; open
+                    // floor (no echo) otherwise.
+                    let mm = match &self.ranger {
+                        Some(Ranger(r)) => {
+                            let mut r = r.lock().unwrap_or_else(|e| e.into_inner());
+                            let max = r.ring().max_range * 1000.0;
+                            r.range(t, n).map_or(max, |m| m * 1000.0)
+                        }
+                        None => FREE_RANGE_MM,
+                    };
+                    (n, (mm / p.range_conv_mm).round().clamp(0.0, 65535.0) as u16)
                 })
                 .collect()
         } else {

@@ -442,3 +442,49 @@ async fn motion_limits_come_from_the_configuration_packet() {
     assert_eq!(sim.with(|d| d.accelerations().trans_decel), 2000);
     robot.shutdown().await.unwrap();
 }
+
+/// Hears a wall 1.5 m away with sonar 3, nothing with the others.
+struct WallAtSonar3(cataglyph_robot_api::SonarRing);
+
+impl cataglyph_robot_api::SonarRanger for WallAtSonar3 {
+    fn ring(&self) -> &cataglyph_robot_api::SonarRing {
+        &self.0
+    }
+
+    fn range(&mut self, _truth: cataglyph_core::Pose2, n: u8) -> Option<f64> {
+        (n == 3).then_some(1.5)
+    }
+}
+
+#[tokio::test]
+async fn the_sonar_ranges_arrive_in_metres_with_the_ring() {
+    let sim = cataglyph_robot::sim_pioneer::PioneerSim::new(PioneerSimConfig::default())
+        .unwrap()
+        .with_sonar(Box::new(WallAtSonar3(
+            cataglyph_robot_api::SonarRing::p2at(),
+        )));
+    let sim = cataglyph_robot::sim_link::spawn_pty(sim, 7).unwrap();
+    let robot = connect_with(
+        &sim,
+        P2osConfig {
+            sonar: true,
+            ..P2osConfig::default()
+        },
+    )
+    .await;
+    let ring = robot.sonar_ring().expect("the sonar was turned on");
+    assert_eq!(ring.transducers.len(), 16);
+    let s = until(&robot, Duration::from_secs(5), |s| s.sonar.len() == 16).await;
+    for (n, m) in s.sonar {
+        let want = if n == 3 { 1.5 } else { 5.0 };
+        assert!((m - want).abs() < 0.001, "sonar {n}: {m} m");
+    }
+    robot.shutdown().await.unwrap();
+    // Without SONAR at the handshake: no ring, no readings.
+    let quiet = pioneer_on(Wire::Pty, PioneerSimConfig::default(), 8).await;
+    let robot = connect(&quiet).await;
+    assert!(robot.sonar_ring().is_none());
+    let s = until(&robot, Duration::from_secs(3), |s| s.motors_enabled).await;
+    assert!(s.sonar.is_empty());
+    robot.shutdown().await.unwrap();
+}

@@ -1,14 +1,17 @@
 //! The simulated Pioneer on its own, stepped in simulated time: the handshake's
 //! states, the watchdog to the millisecond, ESTOP, ENABLE, HEAD, VEL2, SETO,
 //! SIM_SET_POSE, the compass and the sonar.
+use std::sync::{Arc, Mutex};
 use std::time::Duration;
 
 use cataglyph_core::angle::wrap_pi;
+use cataglyph_core::Pose2;
 use cataglyph_robot::codec::Packet;
 use cataglyph_robot::commands::Command;
 use cataglyph_robot::identity::RobotIdentity;
 use cataglyph_robot::sim_pioneer::{Connection, PioneerSim, PioneerSimConfig};
 use cataglyph_robot::sip::{FLAG_ESTOP, FLAG_MOTORS};
+use cataglyph_robot_api::{SonarRanger, SonarRing};
 
 fn ms(n: u64) -> Duration {
     Duration::from_millis(n)
@@ -165,12 +168,59 @@ fn sonar_reports_free_space_when_on() {
     assert_eq!(a.sonar.len(), 4);
     assert_ne!(a.sonar[0].0, b.sonar[0].0, "cycles through the sonars");
     // 5 m at 0.268 mm per unit.
-    assert_eq!(a.sonar[0].1, (5000.0f64 / 0.268) as u16);
+    assert_eq!(a.sonar[0].1, (5000.0f64 / 0.268).round() as u16);
     let (_, refused) = sim.commands();
     say(&mut sim, Command::Move(100), ms(20));
     assert_eq!(
         sim.commands().1,
         refused + 1,
         "MOVE is not simulated, and says so"
+    );
+}
+
+/// A ranger that hears a wall 1.5 m away with sonar 3 and nothing else.
+struct OneEcho {
+    ring: SonarRing,
+    asked: Arc<Mutex<Vec<(Pose2, u8)>>>,
+}
+
+impl SonarRanger for OneEcho {
+    fn ring(&self) -> &SonarRing {
+        &self.ring
+    }
+
+    fn range(&mut self, truth: Pose2, n: u8) -> Option<f64> {
+        self.asked.lock().unwrap().push((truth, n));
+        (n == 3).then_some(1.5)
+    }
+}
+
+#[test]
+fn sonar_reports_what_its_ranger_hears_at_the_true_pose() {
+    let asked = Arc::new(Mutex::new(Vec::new()));
+    let mut sim = robot().with_sonar(Box::new(OneEcho {
+        ring: SonarRing::p2at(),
+        asked: asked.clone(),
+    }));
+    open(&mut sim);
+    say(&mut sim, Command::Sonar(true), ms(10));
+    // A whole cycle of the ring: four SIPs of four readings.
+    let readings: Vec<(u8, u16)> = (0..4).flat_map(|_| sim.sip().sonar).collect();
+    assert_eq!(readings.len(), 16);
+    for (n, units) in readings {
+        let mm = f64::from(units) * 0.268;
+        let want = if n == 3 { 1500.0 } else { 5000.0 };
+        assert!((mm - want).abs() <= 0.134 + 1e-9, "sonar {n}: {mm} mm");
+    }
+    // Asked at the true pose, for each sonar in turn.
+    let asked = asked.lock().unwrap();
+    assert_eq!(asked.len(), 16);
+    assert!(asked
+        .iter()
+        .all(|(p, _)| p.distance_to(&sim.truth()) < 1e-9));
+    let numbers: Vec<u8> = asked.iter().map(|a| a.1).collect();
+    assert!(
+        numbers.windows(2).all(|w| w[1] == (w[0] + 1) % 16),
+        "{numbers:?}"
     );
 }

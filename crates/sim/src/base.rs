@@ -9,7 +9,8 @@ use std::time::Duration;
 use cataglyph_core::Pose2;
 use cataglyph_robot_api::compass::CompassFaultState;
 use cataglyph_robot_api::{
-    BaseState, BoxFuture, Compass, DeviceError, LinkState, MobileBase, MotionLimits,
+    BaseState, BoxFuture, Compass, DeviceError, LinkState, MobileBase, MotionLimits, SonarRanger,
+    SonarRing,
 };
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -17,6 +18,7 @@ use rand_distr::StandardNormal;
 
 use super::config::{SimFaults, SimRobotConfig};
 use super::floorplan::Floorplan;
+use super::sonar::SimSonar;
 use super::{PoseSource, SimRobotError};
 use cataglyph_render::World;
 
@@ -35,6 +37,8 @@ const TURN_SLACK: f64 = 3.0;
 const MAX_RELATIVE_ERROR: f64 = 0.5;
 /// Bisection steps that find the point of contact within a substep.
 const CONTACT_ITERATIONS: usize = 40;
+/// Mixed into the robot's seed for the sonar's errors.
+const SONAR_STREAM: u64 = 0x0073_6f6e_6172;
 /// Why the link is down, in states and errors.
 const LINK_LOST: &str = "simulated link loss";
 
@@ -65,6 +69,8 @@ struct Sim {
     faults: SimFaults,
     stops: u64,
     trajectory: Vec<Pose2>,
+    /// The sonar ring, when it is on, and the next transducer to fire.
+    sonar: Option<(SimSonar, usize)>,
     state: BaseState,
 }
 
@@ -113,6 +119,15 @@ impl Sim {
                 start.x, start.y, world.name, cfg.radius
             )));
         }
+        // The sonar draws its errors from a stream of its own, so that
+        // turning it on changes nothing else.
+        let sonar = match cfg.sonar {
+            Some(noise) => Some((
+                SimSonar::new(floor.clone(), noise, cfg.seed ^ SONAR_STREAM)?,
+                0,
+            )),
+            None => None,
+        };
         let mut state = BaseState::initial();
         state.battery_volts = cfg.battery_volts;
         state.motors_enabled = true;
@@ -131,8 +146,11 @@ impl Sim {
             faults: SimFaults::default(),
             stops: 0,
             trajectory: vec![start],
+            sonar,
             state,
         };
+        // The whole ring is heard once at the start.
+        sim.fire_sonar(usize::MAX);
         sim.refresh_state(false);
         Ok(sim)
     }
@@ -369,6 +387,28 @@ impl Sim {
         s.moving = self.v != 0.0 || self.w != 0.0;
         s.compass = compass;
         s.updates = self.ticks;
+        let per_tick = self.sonar.as_ref().map_or(0, |(s, _)| s.noise().per_tick);
+        self.fire_sonar(per_tick);
+    }
+
+    /// Fires the next `count` transducers of the ring (at most once each) at
+    /// the true pose, keeping each one's latest reading in the state; a
+    /// missed echo reads the maximum range.
+    fn fire_sonar(&mut self, count: usize) {
+        let Some((sonar, next)) = self.sonar.as_mut() else {
+            return;
+        };
+        let len = sonar.ring().transducers.len();
+        let max = sonar.ring().max_range;
+        for _ in 0..count.min(len) {
+            let n = *next as u8;
+            let range = sonar.range(self.truth, n).unwrap_or(max);
+            match self.state.sonar.iter_mut().find(|(k, _)| *k == n) {
+                Some(r) => r.1 = range,
+                None => self.state.sonar.push((n, range)),
+            }
+            *next = (*next + 1) % len;
+        }
     }
 }
 
@@ -512,6 +552,19 @@ impl MobileBase for SimRobot {
             state_period: Duration::from_secs_f64(c.tick),
             latency: Duration::ZERO,
         }
+    }
+
+    fn sonar_ring(&self) -> Option<SonarRing> {
+        let s = self.lock();
+        let (sonar, _) = s.sonar.as_ref()?;
+        let mut ring = sonar.ring().clone();
+        // Each transducer fires once in this many ticks.
+        let ticks = ring
+            .transducers
+            .len()
+            .div_ceil(sonar.noise().per_tick.max(1));
+        ring.cycle = Duration::from_secs_f64(ticks as f64 * s.cfg.tick);
+        Some(ring)
     }
 }
 

@@ -5,6 +5,7 @@ use std::f64::consts::PI;
 use cataglyph_robot_api::compass::CompassFaults;
 use serde::{Deserialize, Serialize};
 
+use super::sonar::SonarNoise;
 use super::SimRobotError;
 
 /// The top forward speed of the simulated Pioneer 2AT, m/s.
@@ -101,7 +102,10 @@ pub struct SimRobotConfig {
     pub odometry: OdometryNoise,
     /// The compass, or `None` for a robot without one.
     pub compass: Option<CompassNoise>,
-    /// Seed of the odometry and compass errors (0).
+    /// The Pioneer 2AT's sonar ring, firing with these errors, or `None`
+    /// (the default) for a robot with its sonar off.
+    pub sonar: Option<SonarNoise>,
+    /// Seed of the odometry, compass and sonar errors (0).
     pub seed: u64,
 }
 
@@ -120,6 +124,7 @@ impl Default for SimRobotConfig {
             battery_volts: 13.0,
             odometry: OdometryNoise::default(),
             compass: Some(CompassNoise::default()),
+            sonar: None,
             seed: 0,
         }
     }
@@ -165,6 +170,9 @@ impl SimRobotConfig {
                 return Err(SimRobotError::Config("compass bias is not a number".into()));
             }
             c.faults.validate().map_err(SimRobotError::Config)?;
+        }
+        if let Some(s) = &self.sonar {
+            s.validate()?;
         }
         for (name, v, max) in sigmas {
             if !(v.is_finite() && (0.0..=max).contains(&v)) {

@@ -27,6 +27,36 @@ impl Footprint {
             lx.max(0.0).hypot(ly.max(0.0))
         }
     }
+
+    /// Distance along the ray from (x, y) in direction (dx, dy) (a unit
+    /// vector) to the rectangle's boundary, when the ray meets it; zero from
+    /// inside.
+    fn ray(&self, x: f64, y: f64, dx: f64, dy: f64) -> Option<f64> {
+        // In the rectangle's own frame: the slabs of both axes.
+        let (px, py) = (x - self.center[0], y - self.center[1]);
+        let o = [
+            self.cos * px + self.sin * py,
+            -self.sin * px + self.cos * py,
+        ];
+        let d = [
+            self.cos * dx + self.sin * dy,
+            -self.sin * dx + self.cos * dy,
+        ];
+        let (mut near, mut far) = (f64::NEG_INFINITY, f64::INFINITY);
+        for k in 0..2 {
+            if d[k].abs() < 1e-12 {
+                if o[k].abs() > self.half[k] {
+                    return None;
+                }
+                continue;
+            }
+            let a = (-self.half[k] - o[k]) / d[k];
+            let b = (self.half[k] - o[k]) / d[k];
+            near = near.max(a.min(b));
+            far = far.min(a.max(b));
+        }
+        (near <= far && far >= 0.0).then_some(near.max(0.0))
+    }
 }
 
 /// The free floor of a world: inside the room, outside every box whose
@@ -96,6 +126,31 @@ impl Floorplan {
             .min_by(|a, b| a.0.total_cmp(&b.0))
             .unwrap_or((f64::INFINITY, "nothing"))
     }
+
+    /// How far the ray from (x, y) at `angle` (radians, counter-clockwise
+    /// from +x) runs before it meets a wall or an obstacle, metres: zero
+    /// from outside the room or inside a box.
+    pub fn ray(&self, x: f64, y: f64, angle: f64) -> f64 {
+        if !(0.0..=self.width).contains(&x) || !(0.0..=self.length).contains(&y) {
+            return 0.0;
+        }
+        let (dy, dx) = angle.sin_cos();
+        // From inside the room the ray leaves through the wall it heads for.
+        let wall = |o: f64, d: f64, size: f64| {
+            if d > 1e-12 {
+                (size - o) / d
+            } else if d < -1e-12 {
+                -o / d
+            } else {
+                f64::INFINITY
+            }
+        };
+        let walls = wall(x, dx, self.width).min(wall(y, dy, self.length));
+        self.obstacles
+            .iter()
+            .filter_map(|o| o.ray(x, y, dx, dy))
+            .fold(walls, f64::min)
+    }
 }
 
 #[cfg(test)]
@@ -119,6 +174,31 @@ mod tests {
         // the column (7.8, 5.6), 0.4 x 0.4: a corner 0.3, 0.4 away
         let d = plan.clearance(7.8 + 0.2 + 0.3, 5.6 + 0.2 + 0.4);
         assert!((d - 0.5).abs() < 1e-12, "{d}");
+    }
+
+    #[test]
+    fn rays_meet_the_walls_and_the_boxes() {
+        let world = presets::load("robot-lab").unwrap();
+        let plan = Floorplan::from_world(&world, 1.2).unwrap();
+        // West from 0.3 m off the west wall; north to the north wall.
+        assert!((plan.ray(0.3, 10.6, std::f64::consts::PI) - 0.3).abs() < 1e-12);
+        let north = plan.ray(0.3, 10.6, std::f64::consts::FRAC_PI_2);
+        assert!((north - (world.room.length - 10.6)).abs() < 1e-12);
+        // East from 0.5 m beyond desk 1's +x side, looking back west at it.
+        assert!((plan.ray(2.2, 1.5, std::f64::consts::PI) - 0.5).abs() < 1e-12);
+        // Inside a desk, or outside the room: nothing to run.
+        assert_eq!(plan.ray(1.0, 1.5, 0.0), 0.0);
+        assert_eq!(plan.ray(-0.1, 5.0, 0.0), 0.0);
+        // A ray's length never exceeds what the clearance allows at its end.
+        for k in 0..72 {
+            let a = (k as f64 * 5.0).to_radians();
+            let r = plan.ray(5.0, 3.0, a);
+            let (x, y) = (5.0 + r * a.cos(), 3.0 + r * a.sin());
+            assert!(plan.clearance(x, y).abs() < 1e-9, "{k}: {r}");
+            // and everything before its end is free
+            let h = r * 0.5;
+            assert!(plan.clearance(5.0 + h * a.cos(), 3.0 + h * a.sin()) > 0.0);
+        }
     }
 
     #[test]

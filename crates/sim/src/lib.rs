@@ -9,7 +9,9 @@
 //!   tick, nothing sleeps), odometry with seeded errors beside the true pose,
 //!   a noisy compass with seeded faults ([`CompassFaults`]: a disturbance
 //!   field, dropouts, no compass at all), collisions with the world's walls
-//!   and boxes, and faults (a stuck base, a lost link).
+//!   and boxes, the Pioneer 2AT's sonar ring hearing them ([`SimSonar`],
+//!   when [`SimRobotConfig::sonar`] turns it on), and faults (a stuck base,
+//!   a lost link).
 //! - [`SimPanoramaCamera`]: the cylindrical panorama at the robot's true pose,
 //!   as `cataglyph render grid` makes them.
 //! - [`SimPanTilt`] and [`SimPinholeCamera`]: a PTU-46 carrying a pinhole
@@ -39,6 +41,7 @@ mod base;
 mod camera;
 mod config;
 mod floorplan;
+mod sonar;
 
 use std::sync::Arc;
 
@@ -56,6 +59,7 @@ pub use config::{
     PIONEER_MAX_TURN_RATE,
 };
 pub use floorplan::Floorplan;
+pub use sonar::{SimSonar, SonarNoise, BEAM_RAYS};
 
 use cataglyph_render::WorldError;
 

@@ -6,6 +6,7 @@ use std::time::Duration;
 use cataglyph_homing::{ElevationBand, HomingSignal};
 use cataglyph_localize::LandmarkSource;
 
+use crate::avoid::AvoidConfig;
 use crate::heading::{HeadingConfig, HeadingMode};
 use crate::motion::DriveConfig;
 use crate::{ConfigProblem, NavError};
@@ -54,6 +55,10 @@ pub struct NavConfig {
     pub at_place_parallax: f64,
     /// How the base drives.
     pub drive: DriveConfig,
+    /// How the robot keeps clear of what its sonar hears, when the base
+    /// fires a sonar ring ([`crate::avoid`]); `None` drives blind even
+    /// then.
+    pub avoid: Option<AvoidConfig>,
     /// Seed of the random steps.
     pub seed: u64,
 }
@@ -78,6 +83,7 @@ impl Default for NavConfig {
             confirm: true,
             at_place_parallax: 1.5f64.to_radians(),
             drive: DriveConfig::default(),
+            avoid: Some(AvoidConfig::default()),
             seed: 1,
         }
     }
@@ -117,6 +123,9 @@ impl NavConfig {
         }
         if !(positive(self.drive.speed) && positive(self.drive.creep)) {
             return Err(ConfigProblem::Speeds.into());
+        }
+        if let Some(a) = &self.avoid {
+            a.check()?;
         }
         Ok(())
     }

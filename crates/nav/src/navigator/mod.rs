@@ -44,14 +44,15 @@ mod step;
 
 pub use cataglyph_homing::HomingSignal;
 pub use config::NavConfig;
-pub use report::{HeadingChange, LegReport, NavEvent, NavFailure, NavReport};
+pub use report::{HeadingChange, LegReport, NavEvent, NavFailure, NavReport, SonarStep};
 
 use step::{for_leg, Decision, Leg, Move, StepInput};
 
+use crate::avoid::{Guard, Way};
 use crate::heading::{
     map_fix, visual_fix, Heading, HeadingMode, HeadingNote, HeadingTracker, VisualFix,
 };
-use crate::motion::{drive, turn, DriveOutcome};
+use crate::motion::{drive, drive_guarded, turn, DriveOutcome};
 use crate::{LostReason, MapProblem, NavError, NavMap, Observation, PanoramaSource};
 
 /// The robot as the loop sees it.
@@ -182,6 +183,9 @@ enum LegEnd {
     Blocked,
 }
 
+/// A guarded drive that the sonar stopped within this (metres) went
+/// nowhere: the way counts as blocked.
+const OBSTRUCTED_IN_PLACE: f64 = 0.01;
 /// Within this distance of where a drive was blocked, metres ...
 const SAME_SPOT: f64 = 0.2;
 /// ... and this close to its heading, radians, a drive is not tried again.
@@ -208,6 +212,8 @@ struct Run<'r, 'a> {
     /// Places blocked at every approach (every edge to them blocked, one leg
     /// to them at least blocked by an obstacle): not localised at again.
     unreachable: Vec<PlaceId>,
+    /// The sonar's guard, when the base fires a ring and avoidance is on.
+    guard: Option<Guard>,
 }
 
 impl Run<'_, '_> {
@@ -315,7 +321,16 @@ impl<'m> Navigator<'m> {
             .config
             .heading
             .unwrap_or_else(|| HeadingMode::default_for(compass_reads));
+        let guard = match self.config.avoid {
+            Some(cfg) => Guard::of_base(robot.base, cfg),
+            None => Ok(None),
+        };
+        let (guard, broken_ring) = match guard {
+            Ok(g) => (g, None),
+            Err(e) => (None, Some(e)),
+        };
         let mut run = Run {
+            guard,
             heading: HeadingTracker::new(mode, self.config.heading_config),
             robot,
             observer,
@@ -334,9 +349,10 @@ impl<'m> Navigator<'m> {
             by_default: self.config.heading.is_none(),
             compass_reads,
         });
-        let result = match task {
-            Task::Navigate => self.run(&mut run, goal).await,
-            Task::Home => self.home_leg(&mut run, goal).await,
+        let result = match (broken_ring, task) {
+            (Some(e), _) => Err(e),
+            (None, Task::Navigate) => self.run(&mut run, goal).await,
+            (None, Task::Home) => self.home_leg(&mut run, goal).await,
         };
         // Whatever happened, the robot stands still afterwards.
         let stopped = run.robot.base.stop().await;
@@ -703,12 +719,49 @@ impl<'m> Navigator<'m> {
                     step_length = step_length.max(arrival.step / 2.0);
                 }
             }
-            turn(
-                run.robot.base,
-                wrap_pi(direction - heading.value),
-                &self.config.drive,
-            )
-            .await?;
+            let mut distance = step_length * length;
+            // The homing direction in the robot's frame, and the way the
+            // sonar leaves (the same without a guard).
+            let wanted = wrap_pi(direction - heading.value);
+            let (way, sonar) = match &run.guard {
+                None => (wanted, None),
+                Some(g) => {
+                    let rest = g.settle(run.robot.base, &self.config.drive).await?;
+                    match g.way(&rest, wanted, distance) {
+                        Way::Clear { free } => (wanted, Some(SonarStep::new(direction, free))),
+                        Way::Detour { direction: d, free } => {
+                            let mut s = SonarStep::new(direction, free);
+                            s.detour = true;
+                            (d, Some(s))
+                        }
+                        Way::Short { direction: d, free } => {
+                            let mut s = SonarStep::new(direction, free);
+                            s.detour = d != wanted;
+                            s.short = true;
+                            (d, Some(s))
+                        }
+                        Way::Blocked { best } => {
+                            let here = rest.pose;
+                            run.blocked_spots.push(cataglyph_core::Pose2::new(
+                                here.x,
+                                here.y,
+                                here.heading + wanted,
+                            ));
+                            blocked = true;
+                            break Some(format!(
+                                "blocked: the sonar hears no way within {:.0} degrees of the homing direction ({best:.2} m free at most)",
+                                g.config().max_detour.to_degrees()
+                            ));
+                        }
+                    }
+                }
+            };
+            if let (Some(g), Some(SonarStep { short: true, .. })) = (&run.guard, &sonar) {
+                // As far as the way is free, short of the echo.
+                let free = sonar.and_then(|s| s.free_m).unwrap_or(distance);
+                distance = distance.min(free - g.config().stop_gap);
+            }
+            turn(run.robot.base, way, &self.config.drive).await?;
             // Never the same way into the same obstacle from the same spot.
             let here = run.robot.base.state().pose;
             if run.blocked_spots.iter().any(|s| {
@@ -718,11 +771,20 @@ impl<'m> Navigator<'m> {
                 blocked = true;
                 break Some("blocked: a drive this way from here was blocked before".into());
             }
-            let outcome = drive(run.robot.base, step_length * length, &self.config.drive).await?;
-            steps += 1;
-            let driven = match outcome {
-                DriveOutcome::Done(d) | DriveOutcome::Blocked(d) => d,
+            let outcome = match &run.guard {
+                Some(g) => {
+                    // The ring heard again facing the new way.
+                    g.settle(run.robot.base, &self.config.drive).await?;
+                    drive_guarded(run.robot.base, distance, &self.config.drive, Some(g)).await?
+                }
+                None => drive(run.robot.base, distance, &self.config.drive).await?,
             };
+            steps += 1;
+            let driven = outcome.driven();
+            let sonar = sonar.map(|mut s| {
+                s.obstructed = matches!(outcome, DriveOutcome::Obstructed(_));
+                s
+            });
             run.emit(NavEvent::Step {
                 leg,
                 to: target.name.clone(),
@@ -730,17 +792,30 @@ impl<'m> Navigator<'m> {
                 signal,
                 kind,
                 parallax_deg: parallax.map(f64::to_degrees),
-                direction_deg: direction.to_degrees(),
+                direction_deg: wrap_pi(heading.value + way).to_degrees(),
                 heading_deg: heading.value.to_degrees(),
                 heading_source: heading.source,
                 driven_m: driven,
                 features: current.bearings.len(),
                 home_magnitude,
+                sonar,
             });
-            if let DriveOutcome::Blocked(d) = outcome {
-                run.blocked_spots.push(here);
-                blocked = true;
-                break Some(format!("blocked after {d:.2} m of a step"));
+            match outcome {
+                DriveOutcome::Blocked(d) => {
+                    run.blocked_spots.push(here);
+                    blocked = true;
+                    break Some(format!("blocked after {d:.2} m of a step"));
+                }
+                // Stopped by the sonar before it went anywhere: as blocked,
+                // without the contact.
+                DriveOutcome::Obstructed(d) if d < OBSTRUCTED_IN_PLACE => {
+                    run.blocked_spots.push(here);
+                    blocked = true;
+                    break Some(format!(
+                        "blocked: the sonar stopped the drive after {d:.2} m"
+                    ));
+                }
+                _ => {}
             }
             previous = directed.then_some(direction);
         };

@@ -69,6 +69,9 @@ pub enum NavEvent {
         features: usize,
         /// Length of the home vector, when one was computed.
         home_magnitude: Option<f64>,
+        /// What the sonar made of the step, when the base fires a ring and
+        /// avoidance is on.
+        sonar: Option<SonarStep>,
     },
     /// The heading source changed its state (see [`HeadingChange`]).
     Heading {
@@ -99,6 +102,38 @@ pub enum NavEvent {
         /// Why.
         reason: String,
     },
+}
+
+/// What the sonar made of a homing step ([`NavEvent::Step`]).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct SonarStep {
+    /// The direction the homing signal wanted, degrees, map frame (the
+    /// step's `direction_deg` is the one driven).
+    pub wanted_deg: f64,
+    /// Whether the way driven turned off the wanted one, round an echo.
+    pub detour: bool,
+    /// Whether the step was cut short to the way's free length (no
+    /// direction was free for the whole step).
+    pub short: bool,
+    /// How far the way driven was free when the step began, metres; `None`
+    /// when no echo was in it.
+    pub free_m: Option<f64>,
+    /// Whether the sonar stopped the drive short of the step.
+    pub obstructed: bool,
+}
+
+impl SonarStep {
+    /// A step the homing signal wanted along `wanted` (radians, map frame),
+    /// its way free for `free` metres (infinite: no echo in it).
+    pub(super) fn new(wanted: f64, free: f64) -> Self {
+        SonarStep {
+            wanted_deg: wanted.to_degrees(),
+            detour: false,
+            short: false,
+            free_m: free.is_finite().then_some(free),
+            obstructed: false,
+        }
+    }
 }
 
 /// What the heading source did ([`NavEvent::Heading`]).
