@@ -72,8 +72,8 @@ pub fn run(args: NavEvalArgs) -> Result<()> {
         );
         if args.sonar {
             println!(
-                "  sonar: {} detours, {} drives against an obstacle",
-                row.detours, row.contacts
+                "  sonar: {} detours, {} backed off, {} drives against an obstacle",
+                row.detours, row.recoveries, row.contacts
             );
         }
         for (cause, n) in &row.failures_by_cause {

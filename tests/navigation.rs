@@ -158,14 +158,7 @@ fn simulate_with(
         seed,
         ..Job::new(goal)
     };
-    let robot = lab.session.sim_robot(&lab.world, &job).unwrap();
-    let mut camera = lab.camera(robot.truth_source());
-    let result = runtime().block_on(lab.session.drive(&job, &robot, &mut camera, None));
-    let (result, report) = match result {
-        Ok(r) => (Ok(r.clone()), r),
-        Err(f) => (Err(f.error), *f.report),
-    };
-    (result, report, robot)
+    run_job(lab, &job)
 }
 
 impl Lab {
@@ -495,6 +488,102 @@ fn twenty_navigations_on_each_bundled_map() {
     }
 }
 
+/// `job` on the simulated robot in `lab`'s world: the result, the report
+/// (the failure's when it failed) and the robot.
+fn run_job(lab: &Lab, job: &Job) -> (Result<NavReport, NavError>, NavReport, SimRobot) {
+    let robot = lab.session.sim_robot(&lab.world, job).unwrap();
+    let mut camera = lab.camera(robot.truth_source());
+    match runtime().block_on(lab.session.drive(job, &robot, &mut camera, None)) {
+        Ok(r) => (Ok(r.clone()), r, robot),
+        Err(f) => (Err(f.error), *f.report, robot),
+    }
+}
+
+/// The nearest the simulated robot's centre came to a wall or a box over its
+/// whole trajectory, metres (its radius, 0.25 m, is contact).
+fn closest_approach(robot: &SimRobot) -> f64 {
+    let floor = robot.floorplan();
+    robot
+        .trajectory()
+        .iter()
+        .map(|p| floor.clearance(p.x, p.y))
+        .fold(f64::INFINITY, f64::min)
+}
+
+/// The lab with grey boxes added after the map was made.
+fn lab_with(lab: Lab, boxes: &[([f64; 2], [f64; 2], f64)]) -> Lab {
+    let mut world = lab.world.clone();
+    let grey = Surface::Color { color: 0.45 };
+    for (k, &(center, size, yaw_deg)) in boxes.iter().enumerate() {
+        world.boxes.push(Block {
+            name: format!("dropped box {k}"),
+            center,
+            size: [size[0], size[1], 0.45],
+            z: 0.0,
+            yaw_deg,
+            sides: grey.clone(),
+            top: grey.clone(),
+            faces: Default::default(),
+        });
+    }
+    Lab {
+        scene: Arc::new(cataglyph_app::world::scene_of(&world, None).unwrap()),
+        world,
+        session: lab.session,
+    }
+}
+
+/// A pocket of three boxes dropped round place 1_5, open behind, its end
+/// across the leg to 2_5: from 1_5 the sonar hears no way towards 2_5
+/// within the detour. The robot backs straight off (a `Recovery` event)
+/// rather than giving the leg up at once, never touches a box, and ends at
+/// rest, at the goal or stopped with the cause.
+#[test]
+fn with_the_sonar_a_robot_in_a_pocket_backs_off() {
+    let lab = lab();
+    let (a, b) = (lab.pose("1_5"), lab.pose("2_5"));
+    let (ux, uy) = {
+        let d = (b.x - a.x).hypot(b.y - a.y);
+        ((b.x - a.x) / d, (b.y - a.y) / d)
+    };
+    let yaw = uy.atan2(ux).to_degrees();
+    let at = |along: f64, across: f64| {
+        [
+            a.x + ux * along - uy * across,
+            a.y + uy * along + ux * across,
+        ]
+    };
+    let pocket = lab_with(
+        lab,
+        &[
+            (at(0.45, 0.0), [0.1, 1.0], yaw),
+            (at(0.15, 0.45), [0.7, 0.1], yaw),
+            (at(0.15, -0.45), [0.7, 0.1], yaw),
+        ],
+    );
+    let goal = pocket.session.resolve("3_5").unwrap();
+    let job = Job {
+        start: Some(Pose2::new(a.x, a.y, yaw.to_radians())),
+        seed: 3,
+        sonar: true,
+        ..Job::new(goal)
+    };
+    let (_, report, robot) = run_job(&pocket, &job);
+    let backed: Vec<f64> = report
+        .events
+        .iter()
+        .filter_map(|e| match e {
+            NavEvent::Recovery { driven_m, .. } => Some(*driven_m),
+            _ => None,
+        })
+        .collect();
+    assert!(!backed.is_empty(), "{:?}", report.legs);
+    assert!(backed.iter().all(|d| (d - 0.25).abs() < 0.03), "{backed:?}");
+    let closest = closest_approach(&robot);
+    assert!(closest > 0.25 + 1e-3, "came within {closest:.4} m");
+    assert!(robot.is_stopped());
+}
+
 /// The office of `docs/worlds.md`, rendered and built as
 /// `scripts/eval-rooms.sh` renders and builds it (6 x 3 places 1 m apart,
 /// MSER, every place standable), opened in `world` (the office or its
@@ -596,23 +685,10 @@ fn the_column_in_the_lab_is_met_at_most_once() {
 fn with_the_sonar_a_box_dropped_on_a_leg_is_driven_round() {
     let lab = lab();
     let (a, b) = (lab.pose("1_5"), lab.pose("2_5"));
-    let mut world = lab.world.clone();
-    let grey = Surface::Color { color: 0.45 };
-    world.boxes.push(Block {
-        name: "dropped box".into(),
-        center: [(a.x + b.x) / 2.0, (a.y + b.y) / 2.0],
-        size: [0.4, 0.4, 0.45],
-        z: 0.0,
-        yaw_deg: 20.0,
-        sides: grey.clone(),
-        top: grey,
-        faces: Default::default(),
-    });
-    let changed = Lab {
-        scene: Arc::new(cataglyph_app::world::scene_of(&world, None).unwrap()),
-        world,
-        session: lab.session,
-    };
+    let changed = lab_with(
+        lab,
+        &[([(a.x + b.x) / 2.0, (a.y + b.y) / 2.0], [0.4, 0.4], 20.0)],
+    );
     let goal = changed.session.resolve("3_5").unwrap();
     let job = Job {
         config: NavConfig {
@@ -624,13 +700,7 @@ fn with_the_sonar_a_box_dropped_on_a_leg_is_driven_round() {
         sonar: true,
         ..Job::new(goal)
     };
-    let robot = changed.session.sim_robot(&changed.world, &job).unwrap();
-    let mut camera = changed.camera(robot.truth_source());
-    let result = runtime().block_on(changed.session.drive(&job, &robot, &mut camera, None));
-    let report = match &result {
-        Ok(r) => r.clone(),
-        Err(f) => (*f.report).clone(),
-    };
+    let (result, report, robot) = run_job(&changed, &job);
     let contacts: Vec<&str> = report
         .legs
         .iter()
@@ -655,12 +725,7 @@ fn with_the_sonar_a_box_dropped_on_a_leg_is_driven_round() {
         "the box was heard and gone round"
     );
     // Never against anything: no tick of the trajectory stalled.
-    let floor = robot.floorplan();
-    let closest = robot
-        .trajectory()
-        .iter()
-        .map(|p| floor.clearance(p.x, p.y))
-        .fold(f64::INFINITY, f64::min);
+    let closest = closest_approach(&robot);
     assert!(closest > 0.25 + 1e-3, "came within {closest:.4} m");
     let end = robot.truth();
     let g = changed.pose("3_5");
@@ -668,7 +733,7 @@ fn with_the_sonar_a_box_dropped_on_a_leg_is_driven_round() {
     assert!(
         result.is_ok() && distance <= 0.3,
         "{:?}, {distance:.3} m from 3_5",
-        result.err().map(|f| f.error)
+        result.err()
     );
 }
 

@@ -119,6 +119,8 @@ pub struct NavRun {
     pub contacts: usize,
     /// Steps the sonar turned off the homing direction, round an echo.
     pub detours: usize,
+    /// Recoveries the loop tried instead of giving a leg up.
+    pub recoveries: usize,
 }
 
 /// What the runs in one world come to.
@@ -142,6 +144,8 @@ pub struct NavEvalRow {
     pub contacts: usize,
     /// Steps of all the runs that the sonar turned round an echo.
     pub detours: usize,
+    /// Recoveries of all the runs.
+    pub recoveries: usize,
 }
 
 /// What to run.
@@ -287,6 +291,11 @@ impl<'s> Site<'s> {
             .iter()
             .filter(|e| matches!(e, NavEvent::Step { sonar: Some(s), .. } if s.detour))
             .count();
+        let recoveries = report
+            .events
+            .iter()
+            .filter(|e| matches!(e, NavEvent::Recovery { .. }))
+            .count();
         let cause = match (&error, reached) {
             (_, true) => None,
             (Some(e), false) => Some(Cause::of(e, &leg_failures)),
@@ -310,6 +319,7 @@ impl<'s> Site<'s> {
             leg_failures,
             contacts,
             detours,
+            recoveries,
         })
     }
 
@@ -387,6 +397,7 @@ pub fn row(world: &str, runs: &[NavRun]) -> NavEvalRow {
         failures_by_cause,
         contacts: runs.iter().map(|r| r.contacts).sum(),
         detours: runs.iter().map(|r| r.detours).sum(),
+        recoveries: runs.iter().map(|r| r.recoveries).sum(),
     }
 }
 
@@ -446,6 +457,7 @@ mod tests {
             leg_failures: Vec::new(),
             contacts: 0,
             detours: 0,
+            recoveries: 0,
         }
     }
 

@@ -28,7 +28,7 @@ use cataglyph_core::{PlaceId, Pose2, StripSpec};
 use cataglyph_features::Extractor;
 use cataglyph_localize::RecognizerConfig;
 use cataglyph_map::Map;
-use cataglyph_nav::navigator::{HeadingChange, Observer, View, Watch};
+use cataglyph_nav::navigator::{HeadingChange, Observer, Recovery, View, Watch};
 use cataglyph_nav::{
     MapCamera, NavConfig, NavEvent, NavFailure, NavMap, NavReport, Navigator, PanoramaSource,
     PanoramicCamera, Robot, SweepSource,
@@ -958,6 +958,16 @@ pub fn progress_line(e: &NavEvent) -> Option<String> {
             format!("{place} is blocked at every approach ({blocked_legs} legs to it blocked): not tried again")
         }
         NavEvent::Stopped { reason } => format!("stopped: {reason}"),
+        NavEvent::Recovery {
+            to,
+            strategy,
+            driven_m,
+            ..
+        } => match strategy {
+            Recovery::BackOff => {
+                format!("recovery on the leg to {to}: the sonar heard no way on, backed off {driven_m:.2} m")
+            }
+        },
         NavEvent::HeadingMode {
             mode,
             by_default,

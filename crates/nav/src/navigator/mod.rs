@@ -44,7 +44,7 @@ mod step;
 
 pub use cataglyph_homing::HomingSignal;
 pub use config::NavConfig;
-pub use report::{HeadingChange, LegReport, NavEvent, NavFailure, NavReport, SonarStep};
+pub use report::{HeadingChange, LegReport, NavEvent, NavFailure, NavReport, Recovery, SonarStep};
 
 use step::{for_leg, Decision, Leg, Move, StepInput};
 
@@ -186,6 +186,10 @@ enum LegEnd {
 /// A guarded drive that the sonar stopped within this (metres) went
 /// nowhere: the way counts as blocked.
 const OBSTRUCTED_IN_PLACE: f64 = 0.01;
+/// How far the robot backs off when the sonar hears no way on, metres ...
+const BACK_OFF: f64 = 0.25;
+/// ... and how often in one leg.
+const MAX_BACK_OFFS: u32 = 2;
 /// Within this distance of where a drive was blocked, metres ...
 const SAME_SPOT: f64 = 0.2;
 /// ... and this close to its heading, radians, a drive is not tried again.
@@ -644,6 +648,7 @@ impl<'m> Navigator<'m> {
         // confirmation needs no other.
         let mut at_arrival = None;
         let mut blocked = false;
+        let mut backed_off = 0u32;
         let failure = loop {
             self.check_time(run)?;
             if steps >= self.config.max_steps_per_leg {
@@ -723,7 +728,7 @@ impl<'m> Navigator<'m> {
             // The homing direction in the robot's frame, and the way the
             // sonar leaves (the same without a guard).
             let wanted = wrap_pi(direction - heading.value);
-            let (way, sonar) = match &run.guard {
+            let (way, sonar) = match run.guard.clone() {
                 None => (wanted, None),
                 Some(g) => {
                     let rest = g.settle(run.robot.base, &self.config.drive).await?;
@@ -747,6 +752,12 @@ impl<'m> Navigator<'m> {
                                 here.y,
                                 here.heading + wanted,
                             ));
+                            if backed_off < MAX_BACK_OFFS
+                                && self.back_off(run, &g, leg, &target.name).await?
+                            {
+                                backed_off += 1;
+                                continue;
+                            }
                             blocked = true;
                             break Some(format!(
                                 "blocked: the sonar hears no way within {:.0} degrees of the homing direction ({best:.2} m free at most)",
@@ -810,6 +821,14 @@ impl<'m> Navigator<'m> {
                 // without the contact.
                 DriveOutcome::Obstructed(d) if d < OBSTRUCTED_IN_PLACE => {
                     run.blocked_spots.push(here);
+                    if let Some(g) = run.guard.clone() {
+                        if backed_off < MAX_BACK_OFFS
+                            && self.back_off(run, &g, leg, &target.name).await?
+                        {
+                            backed_off += 1;
+                            continue;
+                        }
+                    }
                     blocked = true;
                     break Some(format!(
                         "blocked: the sonar stopped the drive after {d:.2} m"
@@ -836,6 +855,32 @@ impl<'m> Navigator<'m> {
         run.report.legs.push(report.clone());
         run.emit(NavEvent::Leg(report));
         Ok(end)
+    }
+
+    /// The sonar's recovery: backs the robot straight off by [`BACK_OFF`]
+    /// when the ring hears the way back free for it, and says so; whether
+    /// it did.
+    async fn back_off(
+        &self,
+        run: &mut Run<'_, '_>,
+        guard: &Guard,
+        leg: usize,
+        to: &str,
+    ) -> Result<bool, NavError> {
+        let rest = guard.settle(run.robot.base, &self.config.drive).await?;
+        if guard.ahead(&rest, true) < BACK_OFF {
+            return Ok(false);
+        }
+        let outcome =
+            drive_guarded(run.robot.base, -BACK_OFF, &self.config.drive, Some(guard)).await?;
+        let driven_m = outcome.driven();
+        run.emit(NavEvent::Recovery {
+            leg,
+            to: to.to_string(),
+            strategy: Recovery::BackOff,
+            driven_m,
+        });
+        Ok(!matches!(outcome, DriveOutcome::Blocked(_)) && driven_m >= OBSTRUCTED_IN_PLACE)
     }
 
     /// Matches the panorama where the robot stopped against `to` and its

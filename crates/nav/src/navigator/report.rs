@@ -92,6 +92,17 @@ pub enum NavEvent {
         /// Its legs that ended blocked.
         blocked_legs: u32,
     },
+    /// Instead of giving a leg up, the loop tried another way on.
+    Recovery {
+        /// The leg's number, from 0.
+        leg: usize,
+        /// The target place.
+        to: String,
+        /// What it tried.
+        strategy: Recovery,
+        /// Metres it drove for it (odometry).
+        driven_m: f64,
+    },
     /// The goal's signature confirmed where the robot stands.
     Reached {
         /// The goal.
@@ -102,6 +113,15 @@ pub enum NavEvent {
         /// Why.
         reason: String,
     },
+}
+
+/// What the loop tries before it gives a leg up ([`NavEvent::Recovery`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Recovery {
+    /// The sonar heard no way on: the robot backed straight off, where the
+    /// ring heard the way back free, and homes on from there.
+    BackOff,
 }
 
 /// What the sonar made of a homing step ([`NavEvent::Step`]).
