@@ -56,8 +56,10 @@ check-maps: build
 
 # The long measurements of docs/evaluation.md, ignored by `make test`: every
 # homing signal on ten navigations in each of three worlds (about 45 minutes
-# a world on two cores), and the return ratio of every place of the bundled
-# maps (hours). Each test asserts the issue's targets.
+# a world on two cores), twenty navigations on each bundled map with and
+# without the sonar (and in the changed office with it), and the return
+# ratio of every place of the bundled maps (hours). Each test asserts the
+# issue's targets.
 eval-navigation: test-deps
 	$(CARGO) test -j$(JOBS) --release --test navigation -- --ignored --nocapture --test-threads 1
 
