@@ -88,6 +88,8 @@ fn a_logged_navigation_reads_back_with_every_channel() {
             record: Some(file.clone()),
             live: None,
         },
+        // With the sonar on: its echoes are a channel too.
+        sonar: true,
         ..Job::new(session.resolve("3_8").unwrap())
     };
     let panoramas = Arc::new(Mutex::new(Vec::new()));
@@ -114,6 +116,7 @@ fn a_logged_navigation_reads_back_with_every_channel() {
         (topics::MAP, "foxglove.SceneUpdate"),
         (topics::PATHS, "foxglove.SceneUpdate"),
         (topics::HOME_VECTOR, "foxglove.SceneUpdate"),
+        (topics::SONAR, "foxglove.SceneUpdate"),
         (topics::LOG, "foxglove.Log"),
         (topics::EVENTS, "cataglyph.NavEvent"),
     ];
@@ -163,6 +166,21 @@ fn a_logged_navigation_reads_back_with_every_channel() {
         .filter(|e| matches!(e, NavEvent::Step { .. }))
         .count();
     assert_eq!(count(topics::HOME_VECTOR), steps);
+    // The sonar's echoes after each step, round the robot, in its frame.
+    assert_eq!(count(topics::SONAR), steps);
+    let echoes: Vec<serde_json::Value> = channels[topics::SONAR]
+        .1
+        .iter()
+        .map(|(_, d)| serde_json::from_slice(d).unwrap())
+        .collect();
+    assert!(echoes
+        .iter()
+        .all(|m| m["entities"][0]["frame_id"] == "robot"));
+    assert!(echoes.iter().any(|m| {
+        m["entities"][0]["spheres"]
+            .as_array()
+            .is_some_and(|s| !s.is_empty())
+    }));
 
     // The images are the run's panoramas, pixel for pixel, with their
     // annotations at the same time.

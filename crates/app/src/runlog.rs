@@ -55,6 +55,10 @@ pub mod topics {
     pub const PATHS: &str = "/paths";
     /// `foxglove.SceneUpdate`: the last homing step's direction.
     pub const HOME_VECTOR: &str = "/home_vector";
+    /// `foxglove.SceneUpdate`: where the sonar's echoes may lie after each
+    /// step (points across each reading's arc, frame `robot`); only with
+    /// the sonar on.
+    pub const SONAR: &str = "/sonar";
     /// `foxglove.Log`: a line per event.
     pub const LOG: &str = "/log";
     /// `cataglyph.NavEvent`: each event of the loop as JSON.
@@ -182,6 +186,16 @@ pub fn wall_clock() -> Clock {
 /// A pose read at the moment.
 pub type Probe = Box<dyn Fn() -> Pose2 + Send>;
 
+/// Where the sonar's echoes may lie now, in the robot's frame
+/// ([`cataglyph_robot_api::SonarRing::echo_points`]).
+pub type SonarProbe = Box<dyn Fn() -> Vec<[f64; 2]> + Send>;
+
+/// The sonar probe of a base that fires a ring.
+fn sonar_probe(base: Arc<dyn MobileBase>) -> Option<SonarProbe> {
+    let ring = base.sonar_ring()?;
+    Some(Box::new(move || ring.echo_points(&base.state().sonar)))
+}
+
 /// Where a run's log reads its times and poses.
 pub struct Probes {
     /// The clock.
@@ -190,6 +204,8 @@ pub struct Probes {
     pub odometry: Probe,
     /// The true pose (simulation only).
     pub truth: Option<Probe>,
+    /// The sonar's echoes, when the base fires a ring.
+    pub sonar: Option<SonarProbe>,
 }
 
 impl Probes {
@@ -200,6 +216,7 @@ impl Probes {
             clock: Arc::new(move || nanos(r.now())),
             odometry: Box::new(move || o.state().pose),
             truth: Some(Box::new(move || t.truth())),
+            sonar: sonar_probe(Arc::new(robot.clone())),
         }
     }
 
@@ -212,6 +229,7 @@ impl Probes {
     ) -> Self {
         Self {
             clock: Arc::new(move || nanos(now())),
+            sonar: sonar_probe(base.clone()),
             odometry: Box::new(move || base.state().pose),
             truth: Some(Box::new(move || truth())),
         }
@@ -221,6 +239,7 @@ impl Probes {
     pub fn robot(base: Arc<dyn MobileBase>) -> Self {
         Self {
             clock: wall_clock(),
+            sonar: sonar_probe(base.clone()),
             odometry: Box::new(move || base.state().pose),
             truth: None,
         }
@@ -345,6 +364,7 @@ struct Channels {
     map: Arc<Channel>,
     paths: Arc<Channel>,
     home: Arc<Channel>,
+    sonar: Arc<Channel>,
     log: Arc<Channel>,
     events: Arc<Channel>,
 }
@@ -361,6 +381,7 @@ impl Channels {
             map: Channel::new(topics::MAP, schema::SCENE_UPDATE),
             paths: Channel::new(topics::PATHS, schema::SCENE_UPDATE),
             home: Channel::new(topics::HOME_VECTOR, schema::SCENE_UPDATE),
+            sonar: Channel::new(topics::SONAR, schema::SCENE_UPDATE),
             log: Channel::new(topics::LOG, schema::LOG),
             events: Channel::new(topics::EVENTS, EVENT_SCHEMA),
         }
@@ -371,6 +392,8 @@ impl Channels {
 const MAP_FRAME: &str = "map";
 /// The frame of the camera's panoramas.
 const PANORAMA_FRAME: &str = "panorama";
+/// The robot's frame (its pose in the map's on `/tf`).
+const ROBOT_FRAME: &str = "robot";
 
 const GREY: Color = Color::rgb(0.6, 0.6, 0.6);
 const BLUE: Color = Color::rgb(0.2, 0.4, 1.0);
@@ -387,6 +410,7 @@ pub struct RunLog {
     clock: Clock,
     odometry: Probe,
     truth: Option<Probe>,
+    sonar: Option<SonarProbe>,
     places: HashMap<String, (f64, f64)>,
     driven: Vec<Vector3>,
     odometry_path: Vec<Vector3>,
@@ -402,6 +426,7 @@ impl RunLog {
             clock,
             odometry,
             truth,
+            sonar,
         }: Probes,
     ) -> Self {
         let mut log = Self {
@@ -410,6 +435,7 @@ impl RunLog {
             clock,
             odometry,
             truth,
+            sonar,
             places: info
                 .iter()
                 .flat_map(|i| &i.places)
@@ -493,7 +519,7 @@ impl RunLog {
             &FrameTransform {
                 timestamp: stamp,
                 parent_frame_id: MAP_FRAME.into(),
-                child_frame_id: "robot".into(),
+                child_frame_id: ROBOT_FRAME.into(),
                 translation: Vector3 {
                     x: shown.x,
                     y: shown.y,
@@ -627,6 +653,34 @@ impl RunLog {
         });
         self.json(
             &self.channels.home,
+            t,
+            &SceneUpdate {
+                deletions: Vec::new(),
+                entities: vec![e],
+            },
+        );
+    }
+
+    /// Where the sonar's echoes may lie now, round the robot.
+    fn echoes(&self, t: u64) {
+        let Some(probe) = &self.sonar else {
+            return;
+        };
+        let mut e = SceneEntity::new(t, ROBOT_FRAME, "sonar");
+        e.spheres = probe()
+            .into_iter()
+            .map(|[x, y]| SpherePrimitive {
+                pose: Pose::planar(x, y, 0.0),
+                size: Vector3 {
+                    x: 0.04,
+                    y: 0.04,
+                    z: 0.04,
+                },
+                color: RED,
+            })
+            .collect();
+        self.json(
+            &self.channels.sonar,
             t,
             &SceneUpdate {
                 deletions: Vec::new(),
@@ -801,6 +855,7 @@ impl Watch for RunLog {
             } => {
                 let at = self.at_view.unwrap_or_else(|| self.pose());
                 self.home_vector(t, at, *direction_deg, *driven_m);
+                self.echoes(t);
             }
             _ => {}
         }
