@@ -304,61 +304,7 @@ fn bad_input_is_one_clear_line() {
 #[test]
 fn the_harder_rooms_render_their_grids_with_every_place_standable() {
     let dir = temp("harder-rooms");
-    let grids: [(&str, [&str; 8]); 4] = [
-        (
-            "plain-room",
-            [
-                "--nx",
-                "5",
-                "--ny",
-                "4",
-                "--spacing",
-                "1.0",
-                "--origin",
-                "1.0,1.0",
-            ],
-        ),
-        (
-            "tiled-hall",
-            [
-                "--nx",
-                "7",
-                "--ny",
-                "3",
-                "--spacing",
-                "1.0",
-                "--origin",
-                "1.0,1.0",
-            ],
-        ),
-        (
-            "box-yard",
-            [
-                "--nx",
-                "5",
-                "--ny",
-                "5",
-                "--spacing",
-                "1.0",
-                "--origin",
-                "1.0,1.0",
-            ],
-        ),
-        (
-            "office",
-            [
-                "--nx",
-                "6",
-                "--ny",
-                "3",
-                "--spacing",
-                "1.0",
-                "--origin",
-                "1.0,2.0",
-            ],
-        ),
-    ];
-    for (name, grid) in grids {
+    for (name, grid) in common::HARDER_ROOMS {
         for world in [name.to_string(), format!("{name}-changed")] {
             let out = dir.join(&world);
             let mut args = vec!["render", "grid", "--world", world.as_str()];

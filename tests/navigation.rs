@@ -591,23 +591,14 @@ fn with_the_sonar_a_robot_in_a_pocket_backs_off() {
 fn office(world: &str) -> Lab {
     let dir = common::temp("navigation-office");
     let grid = dir.join("grid");
-    common::ok(&common::cataglyph(&[
-        "render",
-        "grid",
-        "--world",
-        "office",
-        "--nx",
-        "6",
-        "--ny",
-        "3",
-        "--spacing",
-        "1.0",
-        "--origin",
-        "1.0,2.0",
-        "--strict",
-        "--out",
-        grid.to_str().unwrap(),
-    ]));
+    let (_, flags) = common::HARDER_ROOMS
+        .iter()
+        .find(|r| r.0 == "office")
+        .expect("the office is one of the rooms");
+    let mut args = vec!["render", "grid", "--world", "office"];
+    args.extend(flags);
+    args.extend(["--strict", "--out", grid.to_str().unwrap()]);
+    common::ok(&common::cataglyph(&args));
     let map = dir.join("office.sqlite");
     common::ok(&common::map_build(
         &grid,

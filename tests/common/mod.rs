@@ -5,6 +5,63 @@
 use std::path::PathBuf;
 use std::process::{Command, Output};
 
+/// Issue 17's rooms and the `render grid` flags of their documented grids
+/// (docs/worlds.md, as `scripts/eval-rooms.sh` renders them).
+pub const HARDER_ROOMS: [(&str, [&str; 8]); 4] = [
+    (
+        "plain-room",
+        [
+            "--nx",
+            "5",
+            "--ny",
+            "4",
+            "--spacing",
+            "1.0",
+            "--origin",
+            "1.0,1.0",
+        ],
+    ),
+    (
+        "tiled-hall",
+        [
+            "--nx",
+            "7",
+            "--ny",
+            "3",
+            "--spacing",
+            "1.0",
+            "--origin",
+            "1.0,1.0",
+        ],
+    ),
+    (
+        "box-yard",
+        [
+            "--nx",
+            "5",
+            "--ny",
+            "5",
+            "--spacing",
+            "1.0",
+            "--origin",
+            "1.0,1.0",
+        ],
+    ),
+    (
+        "office",
+        [
+            "--nx",
+            "6",
+            "--ny",
+            "3",
+            "--spacing",
+            "1.0",
+            "--origin",
+            "1.0,2.0",
+        ],
+    ),
+];
+
 /// Runs `cataglyph` with `args`.
 pub fn cataglyph(args: &[&str]) -> Output {
     Command::new(env!("CARGO_BIN_EXE_cataglyph"))

@@ -28,6 +28,7 @@
 //! Every way out of [`Navigator::navigate`] stops the robot first.
 
 use std::f64::consts::FRAC_PI_2;
+use std::sync::Arc;
 
 use cataglyph_core::angle::{angular_difference, wrap_pi};
 use cataglyph_core::{Bearing, PlaceId};
@@ -216,8 +217,9 @@ struct Run<'r, 'a> {
     /// Places blocked at every approach (every edge to them blocked, one leg
     /// to them at least blocked by an obstacle): not localised at again.
     unreachable: Vec<PlaceId>,
-    /// The sonar's guard, when the base fires a ring and avoidance is on.
-    guard: Option<Guard>,
+    /// The sonar's guard, when the base fires a ring and avoidance is on
+    /// (shared: a step holds it while the loop's state changes).
+    guard: Option<Arc<Guard>>,
 }
 
 impl Run<'_, '_> {
@@ -330,7 +332,7 @@ impl<'m> Navigator<'m> {
             None => Ok(None),
         };
         let (guard, broken_ring) = match guard {
-            Ok(g) => (g, None),
+            Ok(g) => (g.map(Arc::new), None),
             Err(e) => (None, Some(e)),
         };
         let mut run = Run {
@@ -740,6 +742,8 @@ impl<'m> Navigator<'m> {
                             (d, Some(s))
                         }
                         Way::Short { direction: d, free } => {
+                            // As far as the way is free, short of the echo.
+                            distance = distance.min(free - g.config().stop_gap);
                             let mut s = SonarStep::new(direction, free);
                             s.detour = d != wanted;
                             s.short = true;
@@ -752,10 +756,10 @@ impl<'m> Navigator<'m> {
                                 here.y,
                                 here.heading + wanted,
                             ));
-                            if backed_off < MAX_BACK_OFFS
-                                && self.back_off(run, &g, leg, &target.name).await?
+                            if self
+                                .back_off(run, &g, leg, &target.name, &mut backed_off)
+                                .await?
                             {
-                                backed_off += 1;
                                 continue;
                             }
                             blocked = true;
@@ -767,11 +771,6 @@ impl<'m> Navigator<'m> {
                     }
                 }
             };
-            if let (Some(g), Some(SonarStep { short: true, .. })) = (&run.guard, &sonar) {
-                // As far as the way is free, short of the echo.
-                let free = sonar.and_then(|s| s.free_m).unwrap_or(distance);
-                distance = distance.min(free - g.config().stop_gap);
-            }
             turn(run.robot.base, way, &self.config.drive).await?;
             // Never the same way into the same obstacle from the same spot.
             let here = run.robot.base.state().pose;
@@ -786,7 +785,13 @@ impl<'m> Navigator<'m> {
                 Some(g) => {
                     // The ring heard again facing the new way.
                     g.settle(run.robot.base, &self.config.drive).await?;
-                    drive_guarded(run.robot.base, distance, &self.config.drive, Some(g)).await?
+                    drive_guarded(
+                        run.robot.base,
+                        distance,
+                        &self.config.drive,
+                        Some(g.as_ref()),
+                    )
+                    .await?
                 }
                 None => drive(run.robot.base, distance, &self.config.drive).await?,
             };
@@ -822,10 +827,10 @@ impl<'m> Navigator<'m> {
                 DriveOutcome::Obstructed(d) if d < OBSTRUCTED_IN_PLACE => {
                     run.blocked_spots.push(here);
                     if let Some(g) = run.guard.clone() {
-                        if backed_off < MAX_BACK_OFFS
-                            && self.back_off(run, &g, leg, &target.name).await?
+                        if self
+                            .back_off(run, &g, leg, &target.name, &mut backed_off)
+                            .await?
                         {
-                            backed_off += 1;
                             continue;
                         }
                     }
@@ -858,15 +863,20 @@ impl<'m> Navigator<'m> {
     }
 
     /// The sonar's recovery: backs the robot straight off by [`BACK_OFF`]
-    /// when the ring hears the way back free for it, and says so; whether
-    /// it did.
+    /// when the ring hears the way back free for it and the leg has backed
+    /// off fewer than [`MAX_BACK_OFFS`] times (`tries`, counted here), and
+    /// says so; whether it did.
     async fn back_off(
         &self,
         run: &mut Run<'_, '_>,
         guard: &Guard,
         leg: usize,
         to: &str,
+        tries: &mut u32,
     ) -> Result<bool, NavError> {
+        if *tries >= MAX_BACK_OFFS {
+            return Ok(false);
+        }
         let rest = guard.settle(run.robot.base, &self.config.drive).await?;
         if guard.ahead(&rest, true) < BACK_OFF {
             return Ok(false);
@@ -880,7 +890,10 @@ impl<'m> Navigator<'m> {
             strategy: Recovery::BackOff,
             driven_m,
         });
-        Ok(!matches!(outcome, DriveOutcome::Blocked(_)) && driven_m >= OBSTRUCTED_IN_PLACE)
+        let backed =
+            !matches!(outcome, DriveOutcome::Blocked(_)) && driven_m >= OBSTRUCTED_IN_PLACE;
+        *tries += u32::from(backed);
+        Ok(backed)
     }
 
     /// Matches the panorama where the robot stopped against `to` and its
