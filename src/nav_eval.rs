@@ -7,7 +7,7 @@ use std::path::PathBuf;
 use anyhow::{bail, Result};
 use cataglyph_app::nav_eval::{NavEvalOptions, Site};
 use cataglyph_app::navigate::Session;
-use cataglyph_nav::{HomingSignal, NavConfig};
+use cataglyph_nav::{ArrivalRule, HomingSignal, NavConfig, OdometryGate};
 use clap::Args;
 
 #[derive(Args)]
@@ -28,6 +28,17 @@ pub struct NavEvalArgs {
     /// The homing signal of the legs (see `navigate --help`).
     #[arg(long, default_value = "essential")]
     homing: HomingSignal,
+    /// When the verified geometry says the robot stands at a place:
+    /// `spread` (the median parallax below the threshold, a fifth of the
+    /// landmarks within twice it, and inliers on every textured side of the
+    /// place) or `median` (the median parallax alone, the rule before it; see `navigate --help`).
+    #[arg(long, default_value = "spread")]
+    arrival: ArrivalRule,
+    /// Take the images' word for where the robot is: no bound from
+    /// odometry on the places that arrival, confirmation and localisation
+    /// may put it at.
+    #[arg(long)]
+    no_odometry_gate: bool,
     /// Fire the simulated robot's sonar and steer round what it hears
     /// (see `navigate --help`).
     #[arg(long)]
@@ -49,6 +60,8 @@ pub fn run(args: NavEvalArgs) -> Result<()> {
         world: args.world.clone(),
         config: NavConfig {
             signal: args.homing,
+            arrival_rule: args.arrival,
+            odometry_gate: (!args.no_odometry_gate).then(OdometryGate::default),
             ..NavConfig::default()
         },
         sonar: args.sonar,

@@ -13,7 +13,7 @@ use cataglyph_core::Pose2;
 use cataglyph_homing::ElevationBand;
 use cataglyph_localize::LandmarkSource;
 use cataglyph_nav::navigator::Observer;
-use cataglyph_nav::{HeadingMode, HomingSignal, NavConfig};
+use cataglyph_nav::{ArrivalRule, HeadingMode, HomingSignal, NavConfig, OdometryGate};
 use cataglyph_robot_api::CompassFaults;
 use clap::Args;
 
@@ -50,6 +50,17 @@ pub struct NavigateArgs {
     /// descriptor match) or `inliers` (those the verified geometry explains).
     #[arg(long, default_value = "matches")]
     landmarks: LandmarkSource,
+    /// When the verified geometry says the robot stands at a place:
+    /// `spread` (the median parallax below the threshold, a fifth of the
+    /// landmarks within twice it, and inliers on every textured side of the
+    /// place) or `median` (the median parallax alone, the rule before it).
+    #[arg(long, default_value = "spread")]
+    arrival: ArrivalRule,
+    /// Take the images' word for where the robot is: no bound from
+    /// odometry on the places that arrival, confirmation and localisation
+    /// may put it at.
+    #[arg(long)]
+    no_odometry_gate: bool,
     /// Which features home with the ALV: all, upper, lower, deg:N.
     #[arg(long, default_value = "deg:10")]
     band: ElevationBand,
@@ -164,6 +175,8 @@ pub fn run(args: NavigateArgs) -> Result<()> {
         signal: args.homing,
         band: args.band,
         landmarks: args.landmarks,
+        arrival_rule: args.arrival,
+        odometry_gate: (!args.no_odometry_gate).then(OdometryGate::default),
         heading: args.compass,
         seed: args.seed,
         max_duration: Duration::from_secs_f64(args.max_seconds),

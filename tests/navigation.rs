@@ -17,8 +17,8 @@ use cataglyph_app::navigate::{Job, Session, SimNoise};
 use cataglyph_core::{PlaceId, Pose2};
 use cataglyph_nav::navigator::HeadingChange;
 use cataglyph_nav::{
-    HeadingMode, HeadingSource, HomingSignal, LostReason, NavConfig, NavError, NavEvent,
-    NavFailure, NavReport, PanoramicCamera,
+    ArrivalRule, HeadingMode, HeadingSource, HomingSignal, LostReason, NavConfig, NavError,
+    NavEvent, NavFailure, NavReport, PanoramicCamera,
 };
 use cataglyph_render::world::{Block, Surface};
 use cataglyph_render::{Scene, World};
@@ -584,22 +584,22 @@ fn with_the_sonar_a_robot_in_a_pocket_backs_off() {
     assert!(robot.is_stopped());
 }
 
-/// The office of `docs/worlds.md`, rendered and built as
-/// `scripts/eval-rooms.sh` renders and builds it (6 x 3 places 1 m apart,
-/// MSER, every place standable), opened in `world` (the office or its
+/// One of issue 17's rooms (`docs/worlds.md`), rendered and built as
+/// `scripts/eval-rooms.sh` renders and builds it (its documented grid,
+/// MSER, every place standable), opened in `world` (the room or its
 /// changed variant).
-fn office(world: &str) -> Lab {
-    let dir = common::temp("navigation-office");
+fn room(name: &str, world: &str) -> Lab {
+    let dir = common::temp(&format!("navigation-{name}"));
     let grid = dir.join("grid");
     let (_, flags) = common::HARDER_ROOMS
         .iter()
-        .find(|r| r.0 == "office")
-        .expect("the office is one of the rooms");
-    let mut args = vec!["render", "grid", "--world", "office"];
+        .find(|r| r.0 == name)
+        .unwrap_or_else(|| panic!("{name} is not one of the rooms"));
+    let mut args = vec!["render", "grid", "--world", name];
     args.extend(flags);
     args.extend(["--strict", "--out", grid.to_str().unwrap()]);
     common::ok(&common::cataglyph(&args));
-    let map = dir.join("office.sqlite");
+    let map = dir.join(format!("{name}.sqlite"));
     common::ok(&common::map_build(
         &grid,
         &map,
@@ -609,6 +609,11 @@ fn office(world: &str) -> Lab {
     lab.world = cataglyph_render::presets::load(world).unwrap();
     lab.scene = Arc::new(cataglyph_app::world::scene_of(&lab.world, None).unwrap());
     lab
+}
+
+/// The office (see [`room`]) in `world`.
+fn office(world: &str) -> Lab {
+    room("office", world)
 }
 
 /// Issue 17's sonar, measured: twenty runs of seed 1 with the sonar on, on
@@ -805,4 +810,55 @@ fn a_robot_off_the_map_stops() {
     // It tried to reach the places it believed near, and stayed near its start.
     let end = robot.truth();
     assert!((end.x - start.x).hypot(end.y - start.y) < 1.5);
+}
+
+/// Issue 17's repeating texture: in the tiled hall the facade, the floor's
+/// tiles and the shelves repeat, and from 0_1 the view matches 0_0 (1 m
+/// away) and places 2 m along the hall without parallax. Run 7 of the
+/// benchmark's ten (0_1 to 5_0) arrived at once where it started, three
+/// legs in a row, and stopped with no path left. Odometry tells the copies
+/// apart: it refuses the arrivals it cannot have driven, and the run
+/// reaches the goal; on the images' word alone (the median rule, no gate)
+/// it does not.
+#[test]
+fn in_the_tiled_hall_odometry_tells_the_copies_apart() {
+    let hall = room("tiled-hall", "tiled-hall");
+    let site = hall.site();
+    let pair = site.pairs(10, 1).unwrap()[7];
+    assert_eq!(hall.session.places.place(pair.1).unwrap().name, "0_1");
+    assert_eq!(hall.session.places.place(pair.2).unwrap().name, "5_0");
+    let job = |config: NavConfig| Job {
+        config,
+        start: Some(pair.0),
+        seed: 7,
+        ..Job::new(pair.2)
+    };
+    let (result, report, robot) = run_job(&hall, &job(NavConfig::default()));
+    let end = robot.truth();
+    let goal = hall.pose("5_0");
+    assert!(result.is_ok(), "{result:?} {:?}", report.legs);
+    assert!((end.x - goal.x).hypot(end.y - goal.y) <= 0.3, "{end:?}");
+    let refused = report
+        .events
+        .iter()
+        .filter(
+            |e| matches!(e, NavEvent::Implausible { off_m, allowed_m, .. } if off_m > allowed_m),
+        )
+        .count();
+    assert!(refused > 0, "{:?}", report.legs);
+    let images_only = NavConfig {
+        arrival_rule: ArrivalRule::Median,
+        odometry_gate: None,
+        ..NavConfig::default()
+    };
+    let (result, report, _) = run_job(&hall, &job(images_only));
+    assert!(result.is_err(), "{:?}", report.legs);
+    assert!(
+        report.legs.iter().any(|l| l.steps == 0
+            && l.failure
+                .as_deref()
+                .is_some_and(|f| f.starts_with("arrived where"))),
+        "{:?}",
+        report.legs
+    );
 }

@@ -28,7 +28,7 @@ use cataglyph_core::{PlaceId, Pose2, StripSpec};
 use cataglyph_features::Extractor;
 use cataglyph_localize::RecognizerConfig;
 use cataglyph_map::Map;
-use cataglyph_nav::navigator::{HeadingChange, Observer, Recovery, View, Watch};
+use cataglyph_nav::navigator::{Claim, HeadingChange, Observer, Recovery, View, Watch};
 use cataglyph_nav::{
     MapCamera, NavConfig, NavEvent, NavFailure, NavMap, NavReport, Navigator, PanoramaSource,
     PanoramicCamera, Robot, SweepSource,
@@ -968,6 +968,23 @@ pub fn progress_line(e: &NavEvent) -> Option<String> {
                 format!("recovery on the leg to {to}: the sonar heard no way on, backed off {driven_m:.2} m")
             }
         },
+        NavEvent::Implausible {
+            claim,
+            place,
+            off_m,
+            allowed_m,
+        } => format!(
+            "{}: odometry puts the robot {off_m:.2} m from {place} (at most {allowed_m:.2} m): {}",
+            match claim {
+                Claim::Arrival => "arrival",
+                Claim::Confirmation => "confirmation",
+                Claim::Localisation => "localisation",
+            },
+            match claim {
+                Claim::Arrival => "homing on",
+                Claim::Confirmation | Claim::Localisation => "not there",
+            }
+        ),
         NavEvent::HeadingMode {
             mode,
             by_default,

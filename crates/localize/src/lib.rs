@@ -47,8 +47,8 @@ pub use error::LocalizeError;
 
 pub use cataglyph_core::Duplicates;
 pub use recognition::{
-    GeometryModel, Hypothesis, LandmarkPair, LandmarkSource, Localization, PlaceEvidence,
-    PlaceRecognizer, RecognizerConfig,
+    Coverage, GeometryModel, Hypothesis, LandmarkPair, LandmarkSource, Localization, PlaceEvidence,
+    PlaceRecognizer, RecognizerConfig, SECTORS,
 };
 
 /// Descriptor sets for the unit tests.

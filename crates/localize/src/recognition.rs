@@ -126,11 +126,58 @@ pub struct Hypothesis {
     /// place's frame. Near zero (below about a degree) the robot stands at the
     /// place: `heading` holds but `direction` is undefined.
     pub parallax: f64,
+    /// The parallax that a fifth of the inliers exceed, radians: that of the
+    /// landmarks nearest the robot, which show the most. At the place it is
+    /// noise like the median; a far place whose repeating texture matches
+    /// without parallax keeps the true landmarks' parallax here.
+    pub parallax_upper: f64,
+    /// Which sides of the place the inliers come from ([`Coverage`]).
+    pub coverage: Coverage,
     /// The full relative pose (query = first panorama, place = second).
     pub pose: RelativePose,
     /// The matches the verified geometry explains (its inliers), as the
     /// landmarks the two views share.
     pub landmarks: Vec<LandmarkPair>,
+}
+
+/// Azimuth sectors of a place's panorama that [`Coverage`] counts.
+pub const SECTORS: usize = 8;
+
+/// Which sides of a place a hypothesis's inliers come from: of the
+/// [`SECTORS`] equal azimuth sectors of the place's panorama, those that hold
+/// a share of its features (at least half an even share, and three), and of
+/// those the ones with at least one inlier. At the place every textured side
+/// is matched; a match of repeating texture (a floor's tiles, a facade) fills
+/// only the sides where that texture is.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct Coverage {
+    /// Sectors that hold a share of the place's features.
+    pub textured: u8,
+    /// Textured sectors with at least one inlier.
+    pub matched: u8,
+}
+
+impl Coverage {
+    /// Textured sectors without an inlier.
+    pub fn unmatched(&self) -> u8 {
+        self.textured - self.matched
+    }
+}
+
+/// The sector of a unit bearing (azimuth counter-clockwise from x).
+fn sector(v: &Vector3<f64>) -> usize {
+    let azimuth = v.y.atan2(v.x).rem_euclid(std::f64::consts::TAU);
+    ((azimuth / std::f64::consts::TAU * SECTORS as f64) as usize).min(SECTORS - 1)
+}
+
+/// The sectors of `bearings` that hold a share of them (see [`Coverage`]).
+fn textured_sectors(bearings: &[Vector3<f64>]) -> [bool; SECTORS] {
+    let mut counts = [0usize; SECTORS];
+    for v in bearings {
+        counts[sector(v)] += 1;
+    }
+    let share = (bearings.len() / (2 * SECTORS)).max(3);
+    counts.map(|c| c >= share)
 }
 
 /// The ranked hypotheses for one query.
@@ -157,6 +204,8 @@ struct Place {
     bearings: Vec<Vector3<f64>>,
     /// Angular size of each descriptor's feature, radians.
     scales: Vec<f64>,
+    /// The sectors that hold a share of its features ([`Coverage`]).
+    textured: [bool; SECTORS],
 }
 
 /// A landmark that two views share: a feature of the query and the place's
@@ -317,6 +366,7 @@ impl PlaceRecognizer {
                 id: s.id,
                 name: s.name.clone(),
                 descriptors,
+                textured: textured_sectors(&bearings),
                 bearings,
                 scales,
             });
@@ -595,8 +645,24 @@ impl PlaceRecognizer {
             .map(|&i| (pose.rotation() * data[i].first).angle(&data[i].second))
             .collect();
         parallax.sort_by(f64::total_cmp);
+        let quantile = |q: f64| {
+            let i = ((parallax.len() as f64 * q) as usize).min(parallax.len().saturating_sub(1));
+            parallax.get(i).copied().unwrap_or(0.0)
+        };
+        let mut matched = [false; SECTORS];
+        for &i in &inliers {
+            matched[sector(&data[i].second)] = true;
+        }
+        let coverage = Coverage {
+            textured: place.textured.iter().filter(|&&t| t).count() as u8,
+            matched: (0..SECTORS)
+                .filter(|&k| place.textured[k] && matched[k])
+                .count() as u8,
+        };
         Some(Hypothesis {
-            parallax: parallax.get(parallax.len() / 2).copied().unwrap_or(0.0),
+            parallax: quantile(0.5),
+            parallax_upper: quantile(0.8),
+            coverage,
             place: place.id,
             name: place.name.clone(),
             matches: matches.len(),

@@ -364,3 +364,61 @@ fn the_inliers_are_the_shared_landmarks_the_geometry_explains() {
     assert_eq!("inliers".parse(), Ok(LandmarkSource::Inliers));
     assert!("all".parse::<LandmarkSource>().is_err());
 }
+
+/// Issue 17's arrival evidence: at a place its inliers come from every side
+/// and show no parallax even at the fifth nearest the robot; when only one
+/// side of the place is seen again (repeating texture that matched a copy
+/// of itself, the rest of the view new), the other sides are unmatched.
+#[test]
+fn the_inliers_at_a_place_cover_it_and_a_copy_of_one_side_does_not() {
+    use cataglyph_localize::SECTORS;
+    let w = world(9);
+    let signatures = map(&w);
+    let recognizer = PlaceRecognizer::new(&signatures, RecognizerConfig::default()).unwrap();
+    let mut rng = ChaCha8Rng::seed_from_u64(9);
+    let here = grid_pose(12);
+    let at = recognizer.localize(&query(&w, &here, &mut rng)).unwrap();
+    let best = at.best().unwrap();
+    assert_eq!(best.place, PlaceId(12));
+    assert_eq!(
+        best.coverage.textured as usize, SECTORS,
+        "{:?}",
+        best.coverage
+    );
+    assert_eq!(best.coverage.unmatched(), 0, "{:?}", best.coverage);
+    assert!(best.parallax <= best.parallax_upper);
+    assert!(
+        best.parallax_upper.to_degrees() < 1.0,
+        "{}",
+        best.parallax_upper.to_degrees()
+    );
+    // Away from it the nearest landmarks show the most parallax.
+    let away = Pose2::new(here.x + 0.9, here.y + 0.3, 0.0);
+    let best = recognizer.localize(&query(&w, &away, &mut rng)).unwrap();
+    let best = best.best().unwrap();
+    assert!(best.parallax_upper > best.parallax && best.parallax_upper.to_degrees() > 3.0);
+    // Only the half of the view ahead (azimuth 0 to 180 degrees) seen as at
+    // the place, the other half strangers.
+    let mut half: Vec<Feature> = query(&w, &here, &mut rng)
+        .into_iter()
+        .filter(|f| f.bearing.azimuth < std::f64::consts::PI)
+        .collect();
+    half.extend((0..200).map(|_| Feature {
+        bearing: Bearing::new(
+            rng.gen_range(std::f64::consts::PI..std::f64::consts::TAU),
+            rng.gen_range(-0.5..0.5),
+        ),
+        scale: 0.0,
+        descriptor: Some(Descriptor(
+            (0..128).map(|_| f32::from(rng.gen::<u8>())).collect(),
+        )),
+    }));
+    let h = recognizer
+        .localize_among(&half, &[PlaceId(12)])
+        .unwrap()
+        .best()
+        .cloned()
+        .unwrap();
+    assert!(h.parallax.to_degrees() < 1.0, "{}", h.parallax.to_degrees());
+    assert!(h.coverage.unmatched() >= 3, "{:?}", h.coverage);
+}

@@ -218,6 +218,10 @@ pub enum ConfigProblem {
         /// The step, metres.
         step: f64,
     },
+    /// An odometry gate whose base is not a positive distance or whose part
+    /// per metre is negative.
+    #[error("the odometry gate needs a positive base and a part per metre of 0 or more")]
+    OdometryGate,
     /// A parallax threshold that is not a positive number of radians.
     #[error("arrival and at-place parallaxes must be positive radians")]
     Parallaxes,

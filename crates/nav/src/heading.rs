@@ -286,6 +286,13 @@ impl HeadingTracker {
         self.last.is_some()
     }
 
+    /// The last heading given, carried by odometry to the `odometry` pose
+    /// (`None` before the first).
+    pub fn carried(&self, odometry: Pose2) -> Option<f64> {
+        self.last
+            .map(|(h, at)| wrap_pi(h + odometry.heading - at.heading))
+    }
+
     /// The fused mode's present bias estimate, radians.
     pub fn bias(&self) -> Option<f64> {
         self.bias.map(|(b, _)| b)

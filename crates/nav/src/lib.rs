@@ -38,8 +38,8 @@ pub use camera::MapCamera;
 pub use error::{BlindFrame, ConfigProblem, LostReason, MapProblem, NavError};
 pub use heading::{HeadingMode, HeadingSource, HeadingTracker};
 pub use navigator::{
-    both, on_events, HomingSignal, LegReport, NavConfig, NavEvent, NavFailure, NavReport,
-    Navigator, Robot, SonarStep, View, ViewPurpose, Watch,
+    both, on_events, ArrivalRule, HomingSignal, LegReport, NavConfig, NavEvent, NavFailure,
+    NavReport, Navigator, OdometryGate, Robot, SonarStep, View, ViewPurpose, Watch,
 };
 pub use places::{NavMap, NavPlace};
 pub use source::{Observation, Panorama, PanoramaSource, PanoramicCamera};

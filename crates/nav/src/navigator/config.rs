@@ -4,12 +4,105 @@
 use std::time::Duration;
 
 use cataglyph_homing::{ElevationBand, HomingSignal};
-use cataglyph_localize::LandmarkSource;
+use cataglyph_localize::{Hypothesis, LandmarkSource};
 
 use crate::avoid::AvoidConfig;
 use crate::heading::{HeadingConfig, HeadingMode};
 use crate::motion::DriveConfig;
 use crate::{ConfigProblem, NavError};
+
+/// When the verified geometry against a place says the robot stands there
+/// (the arrival of the essential matrix, the matched ALV and scale space, and
+/// localisation's "at the place").
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum ArrivalRule {
+    /// The median parallax of the inliers is below the threshold and the
+    /// inliers are at least half the matches.
+    Median,
+    /// [`Self::Median`], and the parallax looks like noise on every side: a
+    /// fifth of the inliers (those nearest the robot) stay within twice the
+    /// threshold, and at most one textured sector of the place's panorama
+    /// is without an inlier ([`cataglyph_localize::Coverage`]). Repeating
+    /// texture (a tiled floor, a facade) matches without parallax at a place
+    /// a whole period away, but only on its own side of the panorama, while
+    /// the landmarks that did not repeat keep their parallax.
+    #[default]
+    Spread,
+}
+
+impl ArrivalRule {
+    /// Both, as named on the command line.
+    pub const ALL: [ArrivalRule; 2] = [Self::Median, Self::Spread];
+
+    /// The name on the command line.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Median => "median",
+            Self::Spread => "spread",
+        }
+    }
+
+    /// Whether `h` puts the robot at its place, with `parallax` radians as
+    /// the threshold.
+    pub fn at_place(self, h: &Hypothesis, parallax: f64) -> bool {
+        let median = h.parallax < parallax && 2 * h.inliers >= h.matches;
+        match self {
+            Self::Median => median,
+            Self::Spread => {
+                median && h.parallax_upper < 2.0 * parallax && h.coverage.unmatched() <= 1
+            }
+        }
+    }
+}
+
+impl std::fmt::Display for ArrivalRule {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+impl std::str::FromStr for ArrivalRule {
+    type Err = String;
+
+    fn from_str(s: &str) -> Result<Self, String> {
+        Self::ALL
+            .into_iter()
+            .find(|r| r.name() == s)
+            .ok_or_else(|| format!("arrival rule '{s}': expected median or spread"))
+    }
+}
+
+/// How far odometry may put the robot from a place the images say it
+/// stands at: `base + per_metre * d` metres, where `d` is what odometry
+/// measured since the robot last stood at a place. The base covers where in
+/// its arrival tolerance the robot stood then and the map's own error; the
+/// part per metre, odometry's drift and the heading's error over the drive.
+/// A claim beyond it is repeating texture matching a copy of itself (a
+/// facade, a tiled floor, equal shelves): the images cannot tell copies
+/// apart, odometry can.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct OdometryGate {
+    /// Metres allowed at the place itself.
+    pub base: f64,
+    /// Metres allowed per metre driven.
+    pub per_metre: f64,
+}
+
+impl Default for OdometryGate {
+    fn default() -> Self {
+        Self {
+            base: 0.5,
+            per_metre: 0.1,
+        }
+    }
+}
+
+impl OdometryGate {
+    /// The distance allowed after `travelled` metres.
+    pub fn allowed(&self, travelled: f64) -> f64 {
+        self.base + self.per_metre * travelled
+    }
+}
 
 /// Settings of the loop.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -21,6 +114,12 @@ pub struct NavConfig {
     pub arrival_parallax: f64,
     /// The same at a place on the way.
     pub via_arrival_parallax: f64,
+    /// How the verified geometry decides that the robot stands at a place.
+    pub arrival_rule: ArrivalRule,
+    /// Whether, and how far, odometry bounds where the images may put the
+    /// robot (on maps whose places have poses); `None` takes the images'
+    /// word.
+    pub odometry_gate: Option<OdometryGate>,
     /// The nominal homing step, metres.
     pub step: f64,
     /// At the goal, the homing signal says "arrived" once the halved step is
@@ -69,6 +168,8 @@ impl Default for NavConfig {
             signal: HomingSignal::default(),
             arrival_parallax: 1f64.to_radians(),
             via_arrival_parallax: 2.5f64.to_radians(),
+            arrival_rule: ArrivalRule::default(),
+            odometry_gate: Some(OdometryGate::default()),
             step: 0.25,
             arrival_step: 0.07,
             via_arrival_step: 0.13,
@@ -110,6 +211,11 @@ impl NavConfig {
         {
             return Err(ConfigProblem::Parallaxes.into());
         }
+        if let Some(g) = self.odometry_gate {
+            if !(positive(g.base) && g.per_metre.is_finite() && g.per_metre >= 0.0) {
+                return Err(ConfigProblem::OdometryGate.into());
+            }
+        }
         let h = &self.heading_config;
         if !(positive(h.max_odometry)
             && positive(h.gate)
@@ -128,5 +234,95 @@ impl NavConfig {
             a.check()?;
         }
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use cataglyph_core::PlaceId;
+    use cataglyph_localize::essential::RelativePose;
+    use cataglyph_localize::Coverage;
+    use nalgebra::{Rotation3, Vector3};
+
+    /// A hypothesis of `inliers` of `matches` with these parallaxes
+    /// (degrees) and coverage.
+    fn hypothesis(median: f64, upper: f64, textured: u8, matched: u8) -> Hypothesis {
+        Hypothesis {
+            place: PlaceId(1),
+            name: "p".into(),
+            matches: 100,
+            inliers: 80,
+            probability: 1.0,
+            heading: 0.0,
+            direction: 0.0,
+            parallax: median.to_radians(),
+            parallax_upper: upper.to_radians(),
+            coverage: Coverage { textured, matched },
+            pose: RelativePose::new(Rotation3::identity(), Vector3::x_axis()),
+            landmarks: Vec::new(),
+        }
+    }
+
+    #[test]
+    fn the_spread_rule_wants_no_parallax_on_every_side() {
+        let threshold = 2.5f64.to_radians();
+        let at_place = hypothesis(1.0, 2.0, 8, 8);
+        // Repeating texture without parallax beside landmarks with it.
+        let mixture = hypothesis(0.2, 8.5, 8, 8);
+        // Without parallax, but from one side of the place only.
+        let one_side = hypothesis(0.2, 0.4, 8, 5);
+        for (h, median, spread) in [
+            (&at_place, true, true),
+            (&mixture, true, false),
+            (&one_side, true, false),
+        ] {
+            assert_eq!(ArrivalRule::Median.at_place(h, threshold), median);
+            assert_eq!(ArrivalRule::Spread.at_place(h, threshold), spread);
+        }
+        // One side lost (a box moved in front of it) is still an arrival.
+        assert!(ArrivalRule::Spread.at_place(&hypothesis(1.0, 2.0, 8, 7), threshold));
+        // Half the matches unexplained is no arrival by either rule.
+        let mut few = hypothesis(1.0, 2.0, 8, 8);
+        few.inliers = 40;
+        few.matches = 100;
+        assert!(!ArrivalRule::Median.at_place(&few, threshold));
+        assert!(!ArrivalRule::Spread.at_place(&few, threshold));
+        for r in ArrivalRule::ALL {
+            assert_eq!(r.name().parse(), Ok(r));
+        }
+        assert!("mean".parse::<ArrivalRule>().is_err());
+    }
+
+    #[test]
+    fn the_odometry_gate_widens_with_the_drive_and_refuses_nonsense() {
+        let g = OdometryGate::default();
+        assert_eq!(g.allowed(0.0), g.base);
+        assert!((g.allowed(2.0) - (g.base + 2.0 * g.per_metre)).abs() < 1e-12);
+        for bad in [
+            OdometryGate {
+                base: 0.0,
+                per_metre: 0.1,
+            },
+            OdometryGate {
+                base: 0.5,
+                per_metre: -0.1,
+            },
+            OdometryGate {
+                base: f64::NAN,
+                per_metre: 0.1,
+            },
+        ] {
+            let config = NavConfig {
+                odometry_gate: Some(bad),
+                ..NavConfig::default()
+            };
+            assert!(config.check().is_err(), "{bad:?}");
+        }
+        let off = NavConfig {
+            odometry_gate: None,
+            ..NavConfig::default()
+        };
+        assert!(off.check().is_ok());
     }
 }

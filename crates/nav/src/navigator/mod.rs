@@ -31,9 +31,9 @@ use std::f64::consts::FRAC_PI_2;
 use std::sync::Arc;
 
 use cataglyph_core::angle::{angular_difference, wrap_pi};
-use cataglyph_core::{Bearing, PlaceId};
+use cataglyph_core::{Bearing, PlaceId, Pose2};
 use cataglyph_homing::{ElevationBand, Snapshot, StepKind};
-use cataglyph_localize::LandmarkPair;
+use cataglyph_localize::{Hypothesis, LandmarkPair};
 use cataglyph_robot_api::{Compass, MobileBase};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
@@ -44,10 +44,12 @@ mod report;
 mod step;
 
 pub use cataglyph_homing::HomingSignal;
-pub use config::NavConfig;
-pub use report::{HeadingChange, LegReport, NavEvent, NavFailure, NavReport, Recovery, SonarStep};
+pub use config::{ArrivalRule, NavConfig, OdometryGate};
+pub use report::{
+    Claim, HeadingChange, LegReport, NavEvent, NavFailure, NavReport, Recovery, SonarStep,
+};
 
-use step::{for_leg, Decision, Leg, Move, StepInput};
+use step::{for_leg, AtPlace, Decision, Leg, Move, StepInput};
 
 use crate::avoid::{Guard, Way};
 use crate::heading::{
@@ -191,6 +193,8 @@ const OBSTRUCTED_IN_PLACE: f64 = 0.01;
 const BACK_OFF: f64 = 0.25;
 /// ... and how often in one leg.
 const MAX_BACK_OFFS: u32 = 2;
+/// Arrivals that odometry did not allow before a leg fails.
+const MAX_GATED_ARRIVALS: u32 = 4;
 /// Within this distance of where a drive was blocked, metres ...
 const SAME_SPOT: f64 = 0.2;
 /// ... and this close to its heading, radians, a drive is not tried again.
@@ -220,6 +224,20 @@ struct Run<'r, 'a> {
     /// The sonar's guard, when the base fires a ring and avoidance is on
     /// (shared: a step holds it while the loop's state changes).
     guard: Option<Arc<Guard>>,
+    /// Where odometry puts the robot since it last stood at a place with a
+    /// pose; `None` before that, and after the heading was lost or reset.
+    reckoning: Option<Reckoning>,
+}
+
+/// Dead reckoning in the map's frame from the last place the robot stood at.
+#[derive(Debug, Clone, Copy)]
+struct Reckoning {
+    /// Where the robot is, map frame, metres.
+    at: [f64; 2],
+    /// The odometry pose when `at` was last brought up to date.
+    odometry: Pose2,
+    /// Metres odometry measured since the place.
+    travelled: f64,
 }
 
 impl Run<'_, '_> {
@@ -257,6 +275,13 @@ impl Run<'_, '_> {
                 bias_deg: b.to_degrees(),
             }),
         };
+        if matches!(
+            change,
+            Some(HeadingChange::Lost | HeadingChange::BiasReset { .. })
+        ) {
+            // The frame dead reckoning turned odometry by is in doubt.
+            self.reckoning = None;
+        }
         if let Some(change) = change {
             self.emit(NavEvent::Heading {
                 change,
@@ -265,6 +290,34 @@ impl Run<'_, '_> {
             });
         }
         Ok(heading)
+    }
+
+    /// The robot stands at `place` (a pose in the map, when it has one):
+    /// dead reckoning starts again there.
+    fn stands_at(&mut self, place: Option<Pose2>) {
+        let odometry = self.robot.base.state().pose;
+        self.reckoning = place.map(|p| Reckoning {
+            at: [p.x, p.y],
+            odometry,
+            travelled: 0.0,
+        });
+    }
+
+    /// Brings dead reckoning up to the odometry now, turned into the map's
+    /// frame by the heading now.
+    fn reckon(&mut self) {
+        let now = self.robot.base.state().pose;
+        let Some(heading) = self.heading.carried(now) else {
+            return;
+        };
+        if let Some(r) = self.reckoning.as_mut() {
+            let (dx, dy) = (now.x - r.odometry.x, now.y - r.odometry.y);
+            let (sin, cos) = (heading - now.heading).sin_cos();
+            r.at[0] += cos * dx - sin * dy;
+            r.at[1] += sin * dx + cos * dy;
+            r.travelled += dx.hypot(dy);
+            r.odometry = now;
+        }
     }
 
     fn show(&mut self, view: View<'_>) {
@@ -349,6 +402,7 @@ impl<'m> Navigator<'m> {
             blocked_spots: Vec::new(),
             blocked_legs: std::collections::HashMap::new(),
             unreachable: Vec::new(),
+            reckoning: None,
         };
         run.emit(NavEvent::HeadingMode {
             mode,
@@ -405,6 +459,38 @@ impl<'m> Navigator<'m> {
         self.map
             .place(id)
             .map_or_else(|| format!("#{id}"), |p| p.name.clone())
+    }
+
+    /// When odometry bounds where the robot is and `place` has a pose: how
+    /// far odometry puts the robot from it and how far it may be off, when
+    /// that is farther ([`OdometryGate`]).
+    fn implausible(&self, run: &Run<'_, '_>, place: PlaceId) -> Option<(f64, f64)> {
+        let gate = self.config.odometry_gate?;
+        let r = run.reckoning?;
+        let pose = self.map.place(place)?.pose?;
+        let off = (pose.x - r.at[0]).hypot(pose.y - r.at[1]);
+        let allowed = gate.allowed(r.travelled);
+        (off > allowed).then_some((off, allowed))
+    }
+
+    /// Whether the images may put the robot at `place` (said by an event
+    /// when not).
+    fn plausible(&self, run: &mut Run<'_, '_>, place: PlaceId, claim: Claim) -> bool {
+        let Some((off_m, allowed_m)) = self.implausible(run, place) else {
+            return true;
+        };
+        run.emit(NavEvent::Implausible {
+            claim,
+            place: self.name(place),
+            off_m,
+            allowed_m,
+        });
+        false
+    }
+
+    /// The map's pose of `place`.
+    fn pose(&self, place: PlaceId) -> Option<Pose2> {
+        self.map.place(place).and_then(|p| p.pose)
     }
 
     fn check_time(&self, run: &Run<'_, '_>) -> Result<(), NavError> {
@@ -522,10 +608,25 @@ impl<'m> Navigator<'m> {
             }
             .into());
         };
-        let best = loc
+        run.reckon();
+        let reachable: Vec<&Hypothesis> = loc
             .hypotheses
             .iter()
-            .find(|h| !unreached.contains(&h.place) && !run.unreachable.contains(&h.place))
+            .filter(|h| !unreached.contains(&h.place) && !run.unreachable.contains(&h.place))
+            .collect();
+        // Where odometry can be, the best such place; the images' best when
+        // odometry allows none (it is lost, then, not the images).
+        let plausible = reachable
+            .iter()
+            .position(|h| self.implausible(run, h.place).is_none());
+        if let Some(k) = plausible {
+            for h in &reachable[..k] {
+                self.plausible(run, h.place, Claim::Localisation);
+            }
+        }
+        let best = plausible
+            .map(|k| reachable[k])
+            .or(reachable.first().copied())
             .unwrap_or(first);
         // Second choice is a guess among the ambiguous: the robot goes there
         // and checks.
@@ -544,7 +645,11 @@ impl<'m> Navigator<'m> {
             .place(place)
             .map(|p| VisualFix::Map(map_fix(p, best)));
         run.heading(fix).await?;
-        let homing_there = ambiguous || parallax > self.config.at_place_parallax;
+        let homing_there = ambiguous
+            || !self
+                .config
+                .arrival_rule
+                .at_place(best, self.config.at_place_parallax);
         run.emit(NavEvent::Localised {
             place: best.name.clone(),
             inliers: best.inliers,
@@ -555,6 +660,7 @@ impl<'m> Navigator<'m> {
         });
         if !homing_there {
             run.report.path.push(self.name(place));
+            run.stands_at(self.pose(place));
             return Ok(Some(place));
         }
         let arrival = self.arrival(place, goal);
@@ -634,7 +740,10 @@ impl<'m> Navigator<'m> {
                 home,
                 band,
                 landmarks: self.config.landmarks,
-                arrival_parallax: arrival.parallax,
+                arrival: AtPlace {
+                    rule: self.config.arrival_rule,
+                    parallax: arrival.parallax,
+                },
                 max_empty_in_row: self.config.max_empty_in_row,
             },
         );
@@ -651,6 +760,8 @@ impl<'m> Navigator<'m> {
         let mut at_arrival = None;
         let mut blocked = false;
         let mut backed_off = 0u32;
+        // Arrivals that odometry did not allow.
+        let mut gated = 0u32;
         let failure = loop {
             self.check_time(run)?;
             if steps >= self.config.max_steps_per_leg {
@@ -690,6 +801,7 @@ impl<'m> Navigator<'m> {
                 None
             };
             let heading = run.heading(fix).await?;
+            run.reckon();
             let bearings: Vec<Bearing> = obs.features.iter().map(|f| f.bearing).collect();
             let current = Snapshot::new(in_band(&bearings, band), heading.value);
             let decided = source.step(StepInput {
@@ -706,14 +818,21 @@ impl<'m> Navigator<'m> {
                 parallax,
                 signal,
             } = match decided {
-                Decision::Arrived => {
+                Decision::Arrived if self.plausible(run, to, Claim::Arrival) => {
                     at_arrival = Some(obs);
                     break None;
+                }
+                Decision::Arrived => {
+                    match self.reckoned_step(run, to, &mut gated, &mut step_length) {
+                        Ok(m) => m,
+                        Err(why) => break Some(why),
+                    }
                 }
                 Decision::Fail(why) => break Some(why),
                 Decision::Move(m) => m,
             };
             let directed = matches!(kind, None | Some(StepKind::Home));
+            let (mut direction, mut length) = (direction, length);
             if directed {
                 // The signal turned back: the robot passed the place.
                 if previous.is_some_and(|p| angular_difference(direction, p) > FRAC_PI_2) {
@@ -721,9 +840,16 @@ impl<'m> Navigator<'m> {
                 }
                 if step_length < arrival.step {
                     if source.arrives_by_step() {
-                        break None;
+                        if self.plausible(run, to, Claim::Arrival) {
+                            break None;
+                        }
+                        match self.reckoned_step(run, to, &mut gated, &mut step_length) {
+                            Ok(m) => (direction, length) = (m.direction, m.length),
+                            Err(why) => break Some(why),
+                        }
+                    } else {
+                        step_length = step_length.max(arrival.step / 2.0);
                     }
-                    step_length = step_length.max(arrival.step / 2.0);
                 }
             }
             let mut distance = step_length * length;
@@ -849,6 +975,11 @@ impl<'m> Navigator<'m> {
             None if !self.config.confirm => (LegEnd::Arrived, false, None),
             None => self.confirm(run, to, at_arrival).await?,
         };
+        match end {
+            LegEnd::Arrived => run.stands_at(self.pose(to)),
+            LegEnd::Elsewhere(p) => run.stands_at(self.pose(p)),
+            LegEnd::Failed | LegEnd::Blocked => {}
+        }
         let report = LegReport {
             from: from.map(|f| self.name(f)),
             to: target.name.clone(),
@@ -860,6 +991,39 @@ impl<'m> Navigator<'m> {
         run.report.legs.push(report.clone());
         run.emit(NavEvent::Leg(report));
         Ok(end)
+    }
+
+    /// The step after an arrival that odometry did not allow: a whole step
+    /// (or what is left) towards where odometry puts the place, the halving
+    /// begun again. A leg fails after [`MAX_GATED_ARRIVALS`] of them: the
+    /// images keep saying "arrived" where odometry says the robot is not.
+    fn reckoned_step(
+        &self,
+        run: &Run<'_, '_>,
+        to: PlaceId,
+        gated: &mut u32,
+        step_length: &mut f64,
+    ) -> Result<Move, String> {
+        *gated += 1;
+        let (Some(r), Some(pose)) = (run.reckoning, self.pose(to)) else {
+            return Err("odometry did not allow the arrival".into());
+        };
+        let (dx, dy) = (pose.x - r.at[0], pose.y - r.at[1]);
+        if *gated > MAX_GATED_ARRIVALS {
+            return Err(format!(
+                "the images said \"arrived\" {MAX_GATED_ARRIVALS} times where odometry puts the robot {:.2} m from the place",
+                dx.hypot(dy)
+            ));
+        }
+        *step_length = self.config.step;
+        Ok(Move {
+            direction: dy.atan2(dx),
+            length: (dx.hypot(dy) / self.config.step).min(1.0),
+            kind: None,
+            home_magnitude: None,
+            parallax: None,
+            signal: self.config.signal,
+        })
     }
 
     /// The sonar's recovery: backs the robot straight off by [`BACK_OFF`]
@@ -915,19 +1079,30 @@ impl<'m> Navigator<'m> {
             .recognizer()
             .localize_among(&obs.features, &candidates)?;
         let name = self.name(to);
+        run.reckon();
+        // The best match where odometry allows the robot to be.
+        let best = loc
+            .hypotheses
+            .iter()
+            .find(|h| self.plausible(run, h.place, Claim::Confirmation));
         run.show(View {
             purpose: ViewPurpose::Confirm { to: &name },
             observation: &obs,
-            place: loc.best().map(|h| h.name.as_str()),
-            matched: loc.best().map_or(&[], |h| &h.landmarks),
-            verified: loc.best().is_some(),
+            place: best.map(|h| h.name.as_str()),
+            matched: best.map_or(&[], |h| &h.landmarks),
+            verified: best.is_some(),
         });
-        Ok(match loc.best() {
+        Ok(match best {
             Some(h) if h.place == to => (LegEnd::Arrived, true, None),
             Some(h) => (
                 LegEnd::Elsewhere(h.place),
                 false,
                 Some(format!("arrived where {} matches better", h.name)),
+            ),
+            None if loc.best().is_some() => (
+                LegEnd::Failed,
+                false,
+                Some("no signature matches where odometry puts the robot".into()),
             ),
             None => (
                 LegEnd::Failed,

@@ -103,6 +103,20 @@ pub enum NavEvent {
         /// Metres it drove for it (odometry).
         driven_m: f64,
     },
+    /// What the images said puts the robot at a place farther from where
+    /// odometry puts it (since the last place it stood at) than odometry can
+    /// be wrong ([`crate::navigator::OdometryGate`]): repeating texture
+    /// matched a copy. The loop does not take it.
+    Implausible {
+        /// What the images said.
+        claim: Claim,
+        /// The place they put the robot at.
+        place: String,
+        /// How far odometry puts the robot from that place, metres.
+        off_m: f64,
+        /// How far odometry may be off by now, metres.
+        allowed_m: f64,
+    },
     /// The goal's signature confirmed where the robot stands.
     Reached {
         /// The goal.
@@ -113,6 +127,19 @@ pub enum NavEvent {
         /// Why.
         reason: String,
     },
+}
+
+/// What the images claimed in a [`NavEvent::Implausible`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Claim {
+    /// The homing signal said the leg had arrived: the leg homes on, a step
+    /// towards where odometry puts the place.
+    Arrival,
+    /// The confirmation's best place: the next plausible one is taken.
+    Confirmation,
+    /// Global localisation's best place: the next plausible one is taken.
+    Localisation,
 }
 
 /// What the loop tries before it gives a leg up ([`NavEvent::Recovery`]).

@@ -19,7 +19,7 @@ use cataglyph_homing::{ElevationBand, HomingController, HomingFailure, Snapshot,
 use cataglyph_localize::{Hypothesis, LandmarkPair, LandmarkSource, PlaceEvidence};
 use rand_chacha::ChaCha8Rng;
 
-use super::HomingSignal;
+use super::{ArrivalRule, HomingSignal};
 use crate::places::{in_band, matched_vector, scale_vector};
 use crate::{MapProblem, NavError};
 
@@ -130,30 +130,40 @@ impl StepSource for AlvStep {
     }
 }
 
+/// When the verified geometry says the leg has arrived: the loop's rule
+/// with the leg's parallax.
+#[derive(Debug, Clone, Copy)]
+pub(super) struct AtPlace {
+    /// The rule.
+    pub rule: ArrivalRule,
+    /// Its parallax threshold, radians.
+    pub parallax: f64,
+}
+
+impl AtPlace {
+    /// Whether `h` puts the robot at the place: nearly every match is
+    /// explained without a baseline ([`ArrivalRule::at_place`]); a few far
+    /// features seen without parallax are not an arrival.
+    fn holds(&self, h: &Hypothesis) -> bool {
+        self.rule.at_place(h, self.parallax)
+    }
+}
+
 /// The direction to the place from the essential matrix of the panorama
 /// against the place's signature; arrived when nearly every match is
-/// explained without a baseline (the median parallax is below the arrival
-/// parallax). A step without a verified match is the ALV's.
+/// explained without a baseline ([`AtPlace`]). A step without a verified
+/// match is the ALV's.
 pub(super) struct EssentialStep {
-    arrival_parallax: f64,
+    arrival: AtPlace,
     fallback: AlvStep,
 }
 
 impl EssentialStep {
-    /// Homing to the leg's place, arrived below `arrival_parallax` radians;
-    /// `fallback` when nothing verifies.
-    pub fn new(arrival_parallax: f64, fallback: AlvStep) -> Self {
-        Self {
-            arrival_parallax,
-            fallback,
-        }
+    /// Homing to the leg's place, arrived by `arrival`; `fallback` when
+    /// nothing verifies.
+    pub fn new(arrival: AtPlace, fallback: AlvStep) -> Self {
+        Self { arrival, fallback }
     }
-}
-
-/// At the place nearly every match is explained without a baseline; a few
-/// far features seen without parallax are not an arrival.
-fn at_place(h: &Hypothesis, arrival_parallax: f64) -> bool {
-    h.parallax < arrival_parallax && 2 * h.inliers >= h.matches
 }
 
 impl StepSource for EssentialStep {
@@ -169,7 +179,7 @@ impl StepSource for EssentialStep {
         let Some(h) = input.evidence.and_then(|e| e.verified.as_ref()) else {
             return self.fallback.step(input);
         };
-        if at_place(h, self.arrival_parallax) {
+        if self.arrival.holds(h) {
             return Ok(Decision::Arrived);
         }
         Ok(Decision::Move(Move {
@@ -194,7 +204,7 @@ pub(super) struct SharedLandmarkStep {
     landmarks: LandmarkSource,
     /// The compass heading the target's panorama was taken at.
     home_heading: f64,
-    arrival_parallax: f64,
+    arrival: AtPlace,
     signal: HomingSignal,
     controller: HomingController,
 }
@@ -212,7 +222,7 @@ impl StepSource for SharedLandmarkStep {
         // One matching (the loop's) serves the arrival check and the
         // landmarks.
         let verified = input.evidence.and_then(|e| e.verified.as_ref());
-        if verified.is_some_and(|h| at_place(h, self.arrival_parallax)) {
+        if verified.is_some_and(|h| self.arrival.holds(h)) {
             return Ok(Decision::Arrived);
         }
         let shared: &[LandmarkPair] = match (self.landmarks, input.evidence, verified) {
@@ -249,8 +259,8 @@ pub(super) struct Leg<'a> {
     pub band: ElevationBand,
     /// Which matches are the shared landmarks.
     pub landmarks: LandmarkSource,
-    /// The essential signal's arrival parallax, radians.
-    pub arrival_parallax: f64,
+    /// When the verified geometry says "arrived".
+    pub arrival: AtPlace,
     /// Empty projections allowed in a row.
     pub max_empty_in_row: u32,
 }
@@ -265,10 +275,10 @@ pub(super) fn for_leg(signal: HomingSignal, leg: Leg<'_>) -> Box<dyn StepSource>
             band: leg.band,
             landmarks: leg.landmarks,
             home_heading,
-            arrival_parallax: leg.arrival_parallax,
+            arrival: leg.arrival,
             signal,
             controller: HomingController::new(leg.max_empty_in_row),
         }),
-        HomingSignal::Essential => Box::new(EssentialStep::new(leg.arrival_parallax, alv)),
+        HomingSignal::Essential => Box::new(EssentialStep::new(leg.arrival, alv)),
     }
 }
