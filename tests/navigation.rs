@@ -12,7 +12,7 @@
 use std::path::PathBuf;
 use std::sync::Arc;
 
-use cataglyph_app::nav_eval::{NavEvalOptions, Site};
+use cataglyph_app::nav_eval::{NavEvalOptions, NavEvalRow, Site};
 use cataglyph_app::navigate::{Job, Session, SimNoise};
 use cataglyph_core::{PlaceId, Pose2};
 use cataglyph_nav::navigator::HeadingChange;
@@ -810,6 +810,98 @@ fn a_robot_off_the_map_stops() {
     // It tried to reach the places it believed near, and stayed near its start.
     let end = robot.truth();
     assert!((end.x - start.x).hypot(end.y - start.y) < 1.5);
+}
+
+/// Twenty runs of seed 1 of `options` in `lab` (labelled `label` in the
+/// output): the row, with every miss's cause given.
+fn twenty(lab: &Lab, options: NavEvalOptions, label: &str) -> NavEvalRow {
+    let options = NavEvalOptions {
+        runs: 20,
+        seed: 1,
+        ..options
+    };
+    let (runs, row) = lab
+        .site()
+        .evaluate(&options, |r| println!("{} {label} {r}", lab.world.name))
+        .unwrap();
+    println!("{label} {}", serde_json::to_string(&row).unwrap());
+    assert!(runs.iter().all(|r| r.reached == r.cause.is_none()));
+    row
+}
+
+/// Each of issue 17's rooms in itself and in its changed variant (on the
+/// room's map), with the least runs of twenty to reach there: `least`
+/// holds (room, least in it, least in its changed variant).
+/// Each is built when the iteration comes to it.
+fn harder_rooms(least: [(&'static str, usize, usize); 4]) -> impl Iterator<Item = (Lab, usize)> {
+    least.into_iter().flat_map(|(name, here, changed)| {
+        [
+            (name.to_string(), here),
+            (format!("{name}-changed"), changed),
+        ]
+        .into_iter()
+        .map(move |(world, least)| (room(name, &world), least))
+    })
+}
+
+/// Issue 17's items 4 and 5, measured: twenty runs of seed 1 in each of
+/// the rooms of `docs/worlds.md` and their changed variants (the map from
+/// the original) with the loop's defaults (the spread rule, the odometry
+/// gate, no sonar), each at least what docs/evaluation.md reports; the
+/// tiled hall meets the issue's targets (19 and 17 of 20), which the median
+/// rule without the gate (the loop before) misses by far.
+#[test]
+#[ignore = "a measurement for docs/evaluation.md (about 35 minutes); make eval-navigation"]
+fn twenty_navigations_in_each_harder_room() {
+    let before = NavConfig {
+        arrival_rule: ArrivalRule::Median,
+        odometry_gate: None,
+        ..NavConfig::default()
+    };
+    for (lab, least) in harder_rooms([
+        ("plain-room", 18, 8),
+        ("tiled-hall", 19, 17),
+        ("box-yard", 13, 0),
+        ("office", 17, 12),
+    ]) {
+        let world = lab.world.name.clone();
+        let reached = twenty(&lab, NavEvalOptions::default(), "default").reached;
+        assert!(reached >= least, "{world}: {reached} of 20 reached");
+        if world.starts_with("tiled-hall") {
+            let options = NavEvalOptions {
+                config: before,
+                ..NavEvalOptions::default()
+            };
+            let reached_before = twenty(&lab, options, "median-no-gate").reached;
+            assert!(
+                reached_before + 5 <= reached,
+                "{world}: {reached_before} before"
+            );
+        }
+    }
+}
+
+/// The same rooms with the sonar on: no drive ends against an obstacle, and
+/// the goals are reached at least as often as docs/evaluation.md reports
+/// (the issue's 19 and 17 of 20 are met in the tiled hall and the office,
+/// not yet in the plain room and the box yard).
+#[test]
+#[ignore = "a measurement for docs/evaluation.md (about 45 minutes); make eval-navigation"]
+fn twenty_navigations_in_each_harder_room_with_the_sonar() {
+    for (lab, least) in harder_rooms([
+        ("plain-room", 18, 11),
+        ("tiled-hall", 19, 17),
+        ("box-yard", 18, 0),
+        ("office", 19, 17),
+    ]) {
+        let options = NavEvalOptions {
+            sonar: true,
+            ..NavEvalOptions::default()
+        };
+        let row = twenty(&lab, options, "sonar");
+        assert_eq!(row.contacts, 0, "{row:?}");
+        assert!(row.reached >= least, "{row:?}");
+    }
 }
 
 /// Issue 17's repeating texture: in the tiled hall the facade, the floor's

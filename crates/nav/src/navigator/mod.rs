@@ -46,7 +46,8 @@ mod step;
 pub use cataglyph_homing::HomingSignal;
 pub use config::{ArrivalRule, NavConfig, OdometryGate};
 pub use report::{
-    Claim, HeadingChange, LegReport, NavEvent, NavFailure, NavReport, Recovery, SonarStep,
+    ArrivedBy, Claim, HeadingChange, LegReport, NavEvent, NavFailure, NavReport, Recovery,
+    SonarStep,
 };
 
 use step::{for_leg, AtPlace, Decision, Leg, Move, StepInput};
@@ -762,6 +763,7 @@ impl<'m> Navigator<'m> {
         let mut backed_off = 0u32;
         // Arrivals that odometry did not allow.
         let mut gated = 0u32;
+        let mut arrived_by = None;
         let failure = loop {
             self.check_time(run)?;
             if steps >= self.config.max_steps_per_leg {
@@ -820,6 +822,7 @@ impl<'m> Navigator<'m> {
             } = match decided {
                 Decision::Arrived if self.plausible(run, to, Claim::Arrival) => {
                     at_arrival = Some(obs);
+                    arrived_by = Some(ArrivedBy::Geometry);
                     break None;
                 }
                 Decision::Arrived => {
@@ -841,6 +844,7 @@ impl<'m> Navigator<'m> {
                 if step_length < arrival.step {
                     if source.arrives_by_step() {
                         if self.plausible(run, to, Claim::Arrival) {
+                            arrived_by = Some(ArrivedBy::Step);
                             break None;
                         }
                         match self.reckoned_step(run, to, &mut gated, &mut step_length) {
@@ -987,6 +991,7 @@ impl<'m> Navigator<'m> {
             seconds: began.elapsed().as_secs_f64(),
             confirmed,
             failure,
+            arrived_by,
         };
         run.report.legs.push(report.clone());
         run.emit(NavEvent::Leg(report));

@@ -221,6 +221,19 @@ pub struct LegReport {
     pub confirmed: bool,
     /// Why the leg failed, if it did.
     pub failure: Option<String>,
+    /// What said "arrived", when something did (before the confirmation).
+    pub arrived_by: Option<ArrivedBy>,
+}
+
+/// What ended a leg's homing as an arrival ([`LegReport::arrived_by`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum ArrivedBy {
+    /// The verified geometry against the place
+    /// ([`crate::navigator::ArrivalRule`]).
+    Geometry,
+    /// The halved step fell below the arrival step (the ALV's rule).
+    Step,
 }
 
 /// The account of one navigation.
