@@ -1016,7 +1016,8 @@ impl<'m> Navigator<'m> {
         let (dx, dy) = (pose.x - r.at[0], pose.y - r.at[1]);
         if *gated > MAX_GATED_ARRIVALS {
             return Err(format!(
-                "the images said \"arrived\" {MAX_GATED_ARRIVALS} times where odometry puts the robot {:.2} m from the place",
+                "the images said \"arrived\" {} times where odometry puts the robot {:.2} m from the place",
+                *gated,
                 dx.hypot(dy)
             ));
         }
