@@ -12,7 +12,7 @@ SUDO := $(shell [ "$$(id -u)" -eq 0 ] || echo sudo)
 CARGO ?= cargo
 JOBS ?= 2
 
-.PHONY: run test deps test-deps build bench fmt clippy check-maps eval-navigation eval-catchment eval-compass eval-record docs-log
+.PHONY: run test deps test-deps build bench fmt clippy check-maps eval-navigation eval-homing eval-catchment eval-compass eval-record docs-log
 
 # $(call apt-install,PACKAGES,EXTRA_FLAGS): installs those not installed yet.
 define apt-install
@@ -78,6 +78,11 @@ docs-log: build
 
 eval-record: test-deps
 	$(CARGO) test -j$(JOBS) --release --test recorded_maps -- --ignored --nocapture --test-threads 1
+
+# Table 4 of the stable ALV against the paper's ALV in the paper's three
+# rooms (issue 14).
+eval-homing: test-deps
+	$(CARGO) test -j$(JOBS) --release --test cli_features -- --ignored --nocapture --test-threads 1
 
 eval-catchment: test-deps
 	$(CARGO) test -j$(JOBS) --release --test cli_catchment -- --ignored --nocapture --test-threads 1

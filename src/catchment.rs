@@ -21,7 +21,7 @@ pub struct CatchmentArgs {
     /// The rendered world to run in (default: the one the map was rendered in).
     #[arg(long)]
     world: Option<String>,
-    /// Homing signals, comma-separated: alv, alv-matched, scale, essential, or all.
+    /// Homing signals, comma-separated: alv, alv-stable, alv-matched, scale, essential, or all.
     #[arg(long, default_value = "alv-matched")]
     signal: String,
     /// The landmarks alv-matched and scale home on: matches or inliers.

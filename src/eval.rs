@@ -48,7 +48,7 @@ pub struct HomingArgs {
     /// mser, dog or all.
     #[arg(long, default_value = "mser")]
     detector: String,
-    /// Homing signals, comma-separated: alv, alv-matched, scale, essential, or all.
+    /// Homing signals, comma-separated: alv, alv-stable, alv-matched, scale, essential, or all.
     /// The essential signal uses every feature: its rows are the same in every band.
     #[arg(long, default_value = "alv")]
     signal: String,

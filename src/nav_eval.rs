@@ -39,6 +39,11 @@ pub struct NavEvalArgs {
     /// may put it at.
     #[arg(long)]
     no_odometry_gate: bool,
+    /// With `--homing alv-stable`: arrive by the verified geometry alone, not
+    /// also when the home vector is shorter than it is at the arrival step
+    /// from the place.
+    #[arg(long)]
+    no_home_vector_arrival: bool,
     /// Fire the simulated robot's sonar and steer round what it hears
     /// (see `navigate --help`).
     #[arg(long)]
@@ -62,6 +67,7 @@ pub fn run(args: NavEvalArgs) -> Result<()> {
             signal: args.homing,
             arrival_rule: args.arrival,
             odometry_gate: (!args.no_odometry_gate).then(OdometryGate::default),
+            home_vector_arrival: !args.no_home_vector_arrival,
             ..NavConfig::default()
         },
         sonar: args.sonar,

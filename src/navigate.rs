@@ -41,9 +41,11 @@ pub struct NavigateArgs {
     start: Option<Pose2>,
     /// What directs each leg and says "arrived": `essential` (the direction
     /// to the next place from the essential matrix against its signature),
-    /// `alv` (the paper's Average Landmark Vector alone), `alv-matched`
-    /// (the ALV over the landmarks the panorama shares with the place's
-    /// signature) or `scale` (homing in scale space over the same landmarks).
+    /// `alv` (the paper's Average Landmark Vector alone), `alv-stable` (the
+    /// ALV of the features the map's stability model calls stable; the map
+    /// needs stability marks), `alv-matched` (the ALV over the landmarks the
+    /// panorama shares with the place's signature) or `scale` (homing in
+    /// scale space over the same landmarks).
     #[arg(long, default_value = "essential")]
     homing: HomingSignal,
     /// The landmarks alv-matched and scale home on: `matches` (every
@@ -61,6 +63,11 @@ pub struct NavigateArgs {
     /// may put it at.
     #[arg(long)]
     no_odometry_gate: bool,
+    /// With `--homing alv-stable`: arrive by the verified geometry alone, not
+    /// also when the home vector is shorter than it is at the arrival step
+    /// from the place.
+    #[arg(long)]
+    no_home_vector_arrival: bool,
     /// Which features home with the ALV: all, upper, lower, deg:N.
     #[arg(long, default_value = "deg:10")]
     band: ElevationBand,
@@ -177,6 +184,7 @@ pub fn run(args: NavigateArgs) -> Result<()> {
         landmarks: args.landmarks,
         arrival_rule: args.arrival,
         odometry_gate: (!args.no_odometry_gate).then(OdometryGate::default),
+        home_vector_arrival: !args.no_home_vector_arrival,
         heading: args.compass,
         seed: args.seed,
         max_duration: Duration::from_secs_f64(args.max_seconds),

@@ -72,40 +72,49 @@ fn catchment_refuses_bad_input() {
     );
 }
 
-/// The return ratio of every place, over rings 0.25 to 1.5 m with four
-/// starts each (24 per place), `alv-matched` against `alv`: the issue's
-/// targets (the matched ALV at least 0.95 in the square room and the robot
-/// lab; the plain ALV below it).
-fn return_ratios(map: &str) -> (f64, f64) {
+/// The return ratio over every place of `map` of each of `signals`
+/// (comma-separated, in that order), over rings 0.25 to 1.5 m with
+/// `per_ring` starts each.
+fn return_ratios(map: &str, signals: &str, per_ring: &str) -> Vec<f64> {
     let out = cataglyph(&[
         "eval",
         "catchment",
         "--map",
         map,
         "--signal",
-        "alv-matched,alv",
+        signals,
         "--per-ring",
-        "4",
+        per_ring,
         "--json",
     ]);
     ok(&out);
     let rows: Vec<serde_json::Value> = serde_json::from_slice(&out.stdout).unwrap();
-    let all = |signal: &str| {
-        rows.iter()
-            .find(|r| r["place"] == "all" && r["signal"] == signal)
-            .unwrap()["return_ratio"]
-            .as_f64()
-            .unwrap()
-    };
-    let (matched, plain) = (all("alv-matched"), all("alv"));
-    println!("{map}: return ratio alv-matched {matched:.3}, alv {plain:.3}");
-    (matched, plain)
+    let ratios: Vec<f64> = signals
+        .split(',')
+        .map(|signal| {
+            rows.iter()
+                .find(|r| r["place"] == "all" && r["signal"] == signal)
+                .unwrap()["return_ratio"]
+                .as_f64()
+                .unwrap()
+        })
+        .collect();
+    println!("{map}: return ratio of {signals}: {ratios:.3?}");
+    ratios
+}
+
+/// `alv-matched` against `alv`, four starts per ring (24 per place): the
+/// issue's targets (the matched ALV at least 0.95 in the square room and the
+/// robot lab; the plain ALV below it).
+fn matched_and_plain(map: &str) -> (f64, f64) {
+    let r = return_ratios(map, "alv-matched,alv", "4");
+    (r[0], r[1])
 }
 
 #[test]
 #[ignore = "a measurement for docs/evaluation.md (about an hour in release); make eval-catchment"]
 fn return_ratio_in_the_square_room() {
-    let (matched, plain) = return_ratios("maps/square-room.sqlite");
+    let (matched, plain) = matched_and_plain("maps/square-room.sqlite");
     assert!(matched >= 0.95, "alv-matched {matched}");
     assert!(plain <= matched, "alv {plain} above alv-matched {matched}");
 }
@@ -113,7 +122,17 @@ fn return_ratio_in_the_square_room() {
 #[test]
 #[ignore = "a measurement for docs/evaluation.md (about two hours in release); make eval-catchment"]
 fn return_ratio_in_the_robot_lab() {
-    let (matched, plain) = return_ratios("maps/robot-lab.sqlite");
+    let (matched, plain) = matched_and_plain("maps/robot-lab.sqlite");
     assert!(matched >= 0.95, "alv-matched {matched}");
     assert!(plain <= matched, "alv {plain} above alv-matched {matched}");
+}
+
+/// Issue 14: the stable ALV returns from more starts than the paper's ALV
+/// in the square room (two starts per ring, 178 on free floor; measured
+/// 2026-12-22: 0.500 against 0.360, docs/evaluation.md).
+#[test]
+#[ignore = "a measurement for docs/evaluation.md (about 30 minutes in release); make eval-catchment"]
+fn the_stable_alv_returns_more_often_than_the_alv_in_the_square_room() {
+    let r = return_ratios("maps/square-room.sqlite", "alv-stable,alv", "2");
+    assert!(r[0] > r[1], "alv-stable {}, alv {}", r[0], r[1]);
 }

@@ -155,14 +155,17 @@ fn eval_homing_every_signal() {
     ok(&o);
     let rows: Vec<serde_json::Value> = serde_json::from_slice(&o.stdout).unwrap();
     let signals: Vec<&str> = rows.iter().map(|r| r["signal"].as_str().unwrap()).collect();
-    assert_eq!(signals, ["alv", "alv-matched", "scale", "essential"]);
+    assert_eq!(
+        signals,
+        ["alv", "alv-stable", "alv-matched", "scale", "essential"]
+    );
     let score = |k: usize| rows[k]["score"].as_f64().unwrap();
-    eprintln!("scores: {:?}", (0..4).map(score).collect::<Vec<_>>());
+    eprintln!("scores: {:?}", (0..5).map(score).collect::<Vec<_>>());
     assert!(rows.iter().all(|r| r["n"] == 72));
     assert!(
-        score(1) >= score(0),
+        score(2) >= score(0),
         "alv-matched {} < alv {}",
-        score(1),
+        score(2),
         score(0)
     );
     let table = cataglyph(&[
@@ -183,6 +186,105 @@ fn eval_homing_every_signal() {
         .map(|l| l.split(" | ").next().unwrap())
         .collect();
     assert_eq!(first, ["| scale", "| alv"], "{text}");
+    std::fs::remove_dir_all(dir).unwrap();
+}
+
+/// Issue 14: Table 4 of the stable ALV against the paper's ALV in the
+/// paper's three rooms (the grids of `scripts/evaluation.sh`, MSER, +-20
+/// and +-10 degrees): the stable ALV scores higher in both bands of the
+/// square room and the corridor and in the +-20 band of the lab, and within
+/// 0.01 of the ALV in the lab's +-10 band (docs/evaluation.md).
+#[test]
+#[ignore = "a measurement for docs/evaluation.md (about 3 minutes in release); make eval-homing"]
+fn table_4_the_stable_alv_against_the_alv() {
+    let dir = temp("table-4");
+    let rooms: [(&str, &[&str]); 3] = [
+        (
+            "square-room",
+            &[
+                "--nx",
+                "5",
+                "--ny",
+                "4",
+                "--spacing",
+                "0.5",
+                "--origin",
+                "1.0,0.95",
+            ],
+        ),
+        (
+            "robot-lab",
+            &[
+                "--nx",
+                "4",
+                "--ny",
+                "9",
+                "--spacing",
+                "1.0",
+                "--origin",
+                "6.25,1.0",
+            ],
+        ),
+        (
+            "corridor",
+            &[
+                "--nx",
+                "2",
+                "--ny",
+                "30",
+                "--spacing",
+                "0.6",
+                "--origin",
+                "0.8,2.0",
+            ],
+        ),
+    ];
+    for (world, grid_args) in rooms {
+        let grid = dir.join(world);
+        let mut args = vec![
+            "render",
+            "grid",
+            "--world",
+            world,
+            "--out",
+            grid.to_str().unwrap(),
+        ];
+        args.extend_from_slice(grid_args);
+        ok(&cataglyph(&args));
+        let o = cataglyph(&[
+            "eval",
+            "homing",
+            "--dataset",
+            grid.to_str().unwrap(),
+            "--detector",
+            "mser",
+            "--signal",
+            "alv,alv-stable",
+            "--band",
+            "deg:20,deg:10",
+            "--json",
+        ]);
+        ok(&o);
+        let rows: Vec<serde_json::Value> = serde_json::from_slice(&o.stdout).unwrap();
+        let score = |signal: &str, band: &str| {
+            rows.iter()
+                .find(|r| r["signal"] == signal && r["band"] == band)
+                .and_then(|r| r["score"].as_f64())
+                .unwrap()
+        };
+        for band in ["deg:20", "deg:10"] {
+            let (plain, stable) = (score("alv", band), score("alv-stable", band));
+            println!("{world} {band}: alv {plain:.4}, alv-stable {stable:.4}");
+            if world == "robot-lab" && band == "deg:10" {
+                assert!(
+                    stable > plain - 0.01,
+                    "{world} {band}: {stable} against {plain}"
+                );
+            } else {
+                assert!(stable > plain, "{world} {band}: {stable} against {plain}");
+            }
+        }
+    }
     std::fs::remove_dir_all(dir).unwrap();
 }
 

@@ -22,6 +22,7 @@ fn write_map(dir: &std::path::Path) -> PathBuf {
             Feature {
                 bearing: Bearing::new(std::f64::consts::FRAC_PI_2, 0.1),
                 scale: 0.01,
+                strength: None,
                 descriptor: Some(Descriptor(vec![f32::from(i as u8); 128])),
             },
             Feature::at(Bearing::horizontal(std::f64::consts::PI)),
@@ -61,6 +62,7 @@ fn info_prints_the_table_and_json() {
         "{text}"
     );
     assert!(text.contains("detector             mser"), "{text}");
+    assert!(text.contains("stability            none"), "{text}");
 
     let out = cataglyph(&["map", "info", map.to_str().unwrap(), "--json"]);
     assert!(out.status.success());
@@ -183,6 +185,15 @@ fn build_makes_a_map_of_a_rendered_grid() {
     assert_eq!(v["features"], v["described_features"]);
     assert!(v["features"].as_u64().unwrap() > 9 * 50, "{v}");
     assert!(v["vocabulary_words"].as_u64().unwrap() > 10, "{v}");
+    // Issue 14: the features seen again from a neighbour are marked stable,
+    // some but not all, and the model that predicts the mark is stored.
+    let stable = v["stable_features"].as_u64().unwrap();
+    assert!(
+        stable > 0 && stable < v["features"].as_u64().unwrap(),
+        "{v}"
+    );
+    assert_eq!(v["stability_model"], true);
+    assert!(said.contains("features stable"), "{said}");
     let p = &v["provenance"];
     assert_eq!(p["detector"], "mser");
     assert_eq!(p["parameters"]["extractor"]["detector"]["mser"]["delta"], 5);
@@ -211,6 +222,10 @@ fn build_makes_a_map_of_a_rendered_grid() {
         .find(|p| p["name"] == "1_1")
         .unwrap();
     assert_eq!(centre["image"], "1_1.png");
+    let first = &centre["features"][0];
+    assert!(first["contrast"].as_f64().unwrap() >= 0.0, "{first}");
+    assert!(first["stable"].is_boolean(), "{first}");
+    assert_eq!(e["stability_model"]["attributes"][0], "log_size");
     assert!((centre["pose"]["x"].as_f64().unwrap() - 2.0).abs() < 1e-9);
     assert!((centre["pose"]["y"].as_f64().unwrap() - 1.7).abs() < 1e-9);
 

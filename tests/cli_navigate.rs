@@ -6,7 +6,7 @@ mod common;
 use std::io::{BufRead, BufReader};
 use std::process::{Command, Stdio};
 
-use common::{cataglyph, map_build, mirror_grid, ok, one_line_error, temp};
+use common::{cataglyph, map_build, mirror_grid, ok, one_line_error, small_room_grid, temp};
 
 const MAP: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/maps/robot-lab.sqlite");
 
@@ -141,6 +141,36 @@ fn bad_input_is_one_error_line() {
         &with(&["--camera", "0", "--ptu", "/dev/null", "--focal=-3"]),
         "--focal",
     );
+}
+
+/// Issue 14: `--homing alv-stable` on a map without stability marks (one
+/// built without edges has none, as has one built before the marks) is one
+/// error line that says to rebuild it, before the robot moves.
+#[test]
+fn the_stable_alv_on_a_map_without_marks_says_to_rebuild_it() {
+    let dir = temp("no-marks");
+    let map = dir.join("bare.sqlite");
+    let built = map_build(&small_room_grid(&dir), &map, &["--edges", "none"]);
+    ok(&built);
+    assert!(
+        String::from_utf8_lossy(&built.stderr).contains("alv-stable cannot use it"),
+        "{}",
+        String::from_utf8_lossy(&built.stderr)
+    );
+    let e = one_line_error(
+        &[
+            "navigate",
+            "--map",
+            map.to_str().unwrap(),
+            "--goal",
+            "1_1",
+            "--homing",
+            "alv-stable",
+        ],
+        "rebuild",
+    );
+    assert!(e.contains("alv-stable"), "{e}");
+    std::fs::remove_dir_all(dir).unwrap();
 }
 
 /// Ctrl-C during a navigation through the P2OS driver: the robot is sent STOP

@@ -228,39 +228,46 @@ fn ten_random_navigations_in_the_robot_lab() {
 }
 
 /// Every signal on the ten pairs of one world: the matched ALV must reach
-/// every goal (issue 14's target); the plain ALV and scale space are
-/// measured, and neither may beat the matched ALV.
-fn every_signal(lab: &Lab) {
+/// every goal (issue 14's target); the plain ALV, the stable ALV and scale
+/// space are measured, and none may beat the matched ALV. The stable ALV
+/// must reach at least `stable_at_least` goals (what it reached on
+/// 2026-12-22, docs/evaluation.md; the issue's target, 8, is not met).
+fn every_signal(lab: &Lab, stable_at_least: usize) {
     let matched = evaluate(lab, HomingSignal::AlvMatched);
     let scale = evaluate(lab, HomingSignal::Scale);
     let plain = evaluate(lab, HomingSignal::Alv);
+    let stable = evaluate(lab, HomingSignal::AlvStable);
     println!(
-        "{}: alv-matched {matched}/10, scale {scale}/10, alv {plain}/10",
+        "{}: alv-matched {matched}/10, scale {scale}/10, alv {plain}/10, alv-stable {stable}/10",
         lab.world.name
     );
     assert_eq!(matched, 10, "the matched ALV reached {matched} of 10 goals");
-    assert!(scale <= matched && plain <= matched);
+    assert!(scale <= matched && plain <= matched && stable <= matched);
+    assert!(
+        stable >= stable_at_least,
+        "the stable ALV reached {stable} of 10, {stable_at_least} before"
+    );
 }
 
 /// The homing signals in the robot lab (docs/evaluation.md).
 #[test]
 #[ignore = "a measurement for docs/evaluation.md (about 15 minutes); make eval-navigation"]
 fn every_signal_in_the_robot_lab() {
-    every_signal(&lab());
+    every_signal(&lab(), 6);
 }
 
 /// The homing signals in the square room (docs/evaluation.md).
 #[test]
 #[ignore = "a measurement for docs/evaluation.md (about 15 minutes); make eval-navigation"]
 fn every_signal_in_the_square_room() {
-    every_signal(&square_room());
+    every_signal(&square_room(), 7);
 }
 
 /// The homing signals in the corridor (docs/evaluation.md).
 #[test]
 #[ignore = "a measurement for docs/evaluation.md (about 15 minutes); make eval-navigation"]
 fn every_signal_in_the_corridor() {
-    every_signal(&corridor());
+    every_signal(&corridor(), 0);
 }
 
 /// A robot with the compass faults `faults`.

@@ -5,6 +5,11 @@
 //!
 //! - [`HomingSignal::Alv`]: the paper's ALV home vector (Eq. 5) of the band's
 //!   features ([`BandAlvs`]).
+//! - [`HomingSignal::AlvStable`]: the ALV of the stable features only. Each
+//!   place's features are marked stable when the verified geometry against
+//!   a neighbour (a place within 1.5 times the data set's median spacing)
+//!   explains them; a model fitted to the marks
+//!   ([`StabilityModel::fit`]) picks both views' features ([`stable_sets`]).
 //! - [`HomingSignal::AlvMatched`]: the ALV over the landmarks the two views
 //!   share (by [`LandmarkSource`]: the descriptor matches,
 //!   [`PlaceRecognizer::correspondences`], or the verified geometry's
@@ -24,11 +29,13 @@
 
 use cataglyph_core::angle::wrap_pi;
 use cataglyph_core::dataset::Dataset;
+use cataglyph_core::stability::{StabilityError, StabilityModel};
 use cataglyph_core::{Feature, PlaceId, Signature};
 use cataglyph_features::homing::{evaluate_directions, BandAlvs, HomingEvaluation};
 use cataglyph_homing::{ElevationBand, HomingSignal};
 use cataglyph_localize::{
-    LandmarkPair, LandmarkSource, LocalizeError, PlaceEvidence, PlaceRecognizer, RecognizerConfig,
+    stability_marks, LandmarkPair, LandmarkSource, LocalizeError, PlaceEvidence, PlaceRecognizer,
+    RecognizerConfig,
 };
 use cataglyph_nav::places::{in_band, matched_vector, scale_vector};
 
@@ -60,6 +67,9 @@ pub enum HomingEvalError {
     /// A signal that matches descriptors, and features without any.
     #[error("homing signal {0} matches descriptors, and no feature has one")]
     NoDescriptors(HomingSignal),
+    /// The stable ALV's model cannot be fitted.
+    #[error("the stability model: {0}")]
+    Stability(#[from] StabilityError),
     /// Building the recogniser or matching failed.
     #[error("matching the places: {0}")]
     Localize(#[from] LocalizeError),
@@ -107,6 +117,19 @@ pub fn evaluate_signals(
     } else {
         Vec::new()
     };
+    // The stable ALV: both views' ALVs over the features the model calls
+    // stable.
+    let stable_alvs: Vec<BandAlvs> = match (&recognizer, signals.contains(&HomingSignal::AlvStable))
+    {
+        (Some(r), true) => {
+            let stable = stable_sets(dataset, features, r)?;
+            bands
+                .iter()
+                .map(|&b| BandAlvs::new(dataset, &stable, b))
+                .collect()
+        }
+        _ => Vec::new(),
+    };
     let shares = signals
         .iter()
         .any(|s| matches!(s, HomingSignal::AlvMatched | HomingSignal::Scale));
@@ -142,6 +165,7 @@ pub fn evaluate_signals(
             for (b, &band) in bands.iter().enumerate() {
                 out.push(match signal {
                     HomingSignal::Alv => alvs[b].direction(i, j),
+                    HomingSignal::AlvStable => stable_alvs[b].direction(i, j),
                     HomingSignal::AlvMatched => {
                         matched_direction(&shared, band, heading(i), heading(j))
                     }
@@ -167,6 +191,73 @@ pub fn evaluate_signals(
         .zip(evals)
         .map(|((signal, band), eval)| SignalEvaluation { signal, band, eval })
         .collect())
+}
+
+/// Neighbours are the places within this many times the data set's median
+/// spacing (the distance from a place to its nearest other place).
+const NEIGHBOUR_SPACINGS: f64 = 1.5;
+
+/// The stable ALV's feature set of every place: one feature of each group
+/// of duplicates (the map's rule, [`RecognizerConfig::duplicates`]), those
+/// that the stability model calls stable. The features are marked stable
+/// when the verified geometry against one of the place's neighbours explains
+/// them ([`stability_marks`]; neighbours: the places within
+/// [`NEIGHBOUR_SPACINGS`] median spacings), and the model is fitted to every
+/// place's marks. The model, not the marks, chooses the home's features as
+/// it chooses the current view's: the same rule on both sides (a place's
+/// marks depend on where its neighbours are).
+pub fn stable_sets(
+    dataset: &Dataset,
+    features: &[Vec<Feature>],
+    recognizer: &PlaceRecognizer,
+) -> Result<Vec<Vec<Feature>>, HomingEvalError> {
+    let features: Vec<Vec<Feature>> = match RecognizerConfig::default().duplicates {
+        Some(d) => features.iter().map(|f| d.distinct(f)).collect(),
+        None => features.to_vec(),
+    };
+    let position = |i: usize| {
+        let p = &dataset.entries[i].pose;
+        (p.x, p.y)
+    };
+    let n = dataset.entries.len();
+    let distance = |i: usize, j: usize| {
+        let (a, b) = (position(i), position(j));
+        (a.0 - b.0).hypot(a.1 - b.1)
+    };
+    let mut nearest: Vec<f64> = (0..n)
+        .filter_map(|i| {
+            (0..n)
+                .filter(|&j| j != i)
+                .map(|j| distance(i, j))
+                .filter(|d| *d > 0.0)
+                .min_by(f64::total_cmp)
+        })
+        .collect();
+    nearest.sort_by(f64::total_cmp);
+    let within = nearest.get(nearest.len() / 2).copied().unwrap_or(0.0) * NEIGHBOUR_SPACINGS;
+    let places: Vec<(PlaceId, &[Feature])> = features
+        .iter()
+        .enumerate()
+        .map(|(i, f)| (PlaceId(i as u32), f.as_slice()))
+        .collect();
+    let neighbours = |id: PlaceId| -> Vec<PlaceId> {
+        let i = id.0 as usize;
+        (0..n)
+            .filter(|&j| j != i && distance(i, j) > 0.0 && distance(i, j) <= within)
+            .map(|j| PlaceId(j as u32))
+            .collect()
+    };
+    let marks = stability_marks(recognizer, &places, neighbours, 1)?;
+    let model = StabilityModel::fit(
+        features
+            .iter()
+            .zip(&marks)
+            .flat_map(|(f, m)| f.iter().zip(m.iter().copied())),
+    )?;
+    features
+        .iter()
+        .map(|f| Ok(model.stable(f)?.into_iter().cloned().collect()))
+        .collect()
 }
 
 /// The matched ALV's direction (compass frame) over the shared landmarks in
@@ -201,7 +292,7 @@ mod tests {
     use cataglyph_core::dataset::{DatasetEntry, DatasetInfo};
     use cataglyph_core::geometry::ImageGeometry;
     use cataglyph_core::Bearing;
-    use cataglyph_core::{Descriptor, Pose2};
+    use cataglyph_core::{Descriptor, Pose2, Strength};
     use std::f64::consts::PI;
 
     /// Sixteen landmarks (x, y, z from the camera's height), mirror-symmetric
@@ -238,6 +329,10 @@ mod tests {
                 Feature {
                     bearing: Bearing::new(dy.atan2(dx) - pose.heading, z.atan2(flat)),
                     scale: 2.0 * (0.1 / flat.hypot(z)).atan(),
+                    strength: Some(Strength {
+                        contrast: 0.1 + 0.01 * k as f64,
+                        response: 0.0,
+                    }),
                     descriptor: described.then_some(Descriptor(one_hot)),
                 }
             })
@@ -282,7 +377,7 @@ mod tests {
             |_, _| {},
         )
         .unwrap();
-        assert_eq!(rows.len(), 4);
+        assert_eq!(rows.len(), 5);
         for (row, signal) in rows.iter().zip(HomingSignal::ALL) {
             assert_eq!(row.signal, signal);
             assert_eq!(row.eval.tasks.len(), 2);

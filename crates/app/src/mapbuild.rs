@@ -24,10 +24,11 @@ use anyhow::{bail, Context, Result};
 use cataglyph_core::dataset::{
     Dataset, DatasetEntry, DatasetInfo, ImageSource, ENTRIES_FILE, INFO_FILE,
 };
+use cataglyph_core::stability::StabilityModel;
 use cataglyph_core::{Feature, PlaceId, Pose2, Signature, Strip, StripSampler, StripSpec};
 use cataglyph_features::{load_gray, DetectorKind, Extractor, RegionOrientation, Selection};
 use cataglyph_localize::vocabulary::{VocabularyConfig, FORMAT};
-use cataglyph_localize::{Duplicates, PlaceRecognizer, RecognizerConfig};
+use cataglyph_localize::{stability_marks, Duplicates, PlaceRecognizer, RecognizerConfig};
 use cataglyph_map::{
     DuplicatesRecord, Edge, EdgeRule, MapProvenance, MapWriter, NewPlace, StoredVocabulary,
     VocabularyRecord,
@@ -103,6 +104,8 @@ pub struct Built {
     pub edges: usize,
     /// Words of the vocabulary (0: none could be trained).
     pub words: usize,
+    /// The stability marks and model (`None`: a map without edges).
+    pub stability: Option<Stability>,
     /// What went less well than asked, one line each.
     pub warnings: Vec<String>,
 }
@@ -118,7 +121,17 @@ impl std::fmt::Display for Built {
             self.detector,
             self.edges,
             self.words
-        )
+        )?;
+        if let Some(st) = &self.stability {
+            write!(
+                f,
+                ", {} features stable (the model calls {} stable, {:.1} % agree)",
+                st.stable,
+                st.predicted,
+                100.0 * st.accuracy
+            )?;
+        }
+        Ok(())
     }
 }
 
@@ -478,6 +491,12 @@ fn fill(
     }
 
     let mut warnings = Vec::new();
+    let stability = mark_stability(&mut writer, &signatures, &edges, &recognizer)?;
+    if stability.is_none() {
+        warnings.push(
+            "no stability marks (the map has no edges): --homing alv-stable cannot use it".into(),
+        );
+    }
     let words = match recognizer.train_vocabulary(vocabulary) {
         Ok(v) => {
             writer.set_vocabulary(&StoredVocabulary {
@@ -502,8 +521,64 @@ fn fill(
         detector: extractor.detector.kind(),
         edges: edges.len(),
         words,
+        stability,
         warnings,
     })
+}
+
+/// Marks every feature of the map stable when a graph neighbour of its
+/// place sees it again ([`stability_marks`]), fits the model that predicts
+/// the mark from a feature's attributes, and stores both; what was marked,
+/// or `None` for a map without edges (no neighbours to see a feature from).
+fn mark_stability(
+    writer: &mut MapWriter,
+    signatures: &[Signature],
+    edges: &[Edge],
+    recognizer: &PlaceRecognizer,
+) -> Result<Option<Stability>> {
+    if edges.is_empty() {
+        return Ok(None);
+    }
+    let places: Vec<(PlaceId, &[Feature])> = signatures
+        .iter()
+        .map(|s| (s.id, s.features.as_slice()))
+        .collect();
+    let neighbours = |id: PlaceId| -> Vec<PlaceId> {
+        edges
+            .iter()
+            .filter_map(|e| match (e.a == id, e.b == id) {
+                (true, _) => Some(e.b),
+                (_, true) => Some(e.a),
+                _ => None,
+            })
+            .collect()
+    };
+    let marks = stability_marks(recognizer, &places, neighbours, 1)?;
+    for (s, m) in signatures.iter().zip(&marks) {
+        writer.set_stability(s.id, m)?;
+    }
+    let samples = signatures
+        .iter()
+        .zip(&marks)
+        .flat_map(|(s, m)| s.features.iter().zip(m.iter().copied()));
+    let model = StabilityModel::fit(samples).context("fitting the stability model")?;
+    writer.set_stability_model(&model)?;
+    Ok(Some(Stability {
+        stable: marks.iter().flatten().filter(|&&m| m).count(),
+        accuracy: model.training.accuracy(),
+        predicted: (model.training.true_stable + model.training.false_stable) as usize,
+    }))
+}
+
+/// What the build marked stable ([`mark_stability`]).
+#[derive(Debug, Clone, Copy)]
+pub struct Stability {
+    /// Features marked stable, all places together.
+    pub stable: usize,
+    /// Features the model calls stable, all places together.
+    pub predicted: usize,
+    /// The share of features whose mark the model predicts.
+    pub accuracy: f64,
 }
 
 /// The edges of a recorded route: each place to the next, and the pairs

@@ -87,6 +87,7 @@ mod duplicate_tests {
         Feature {
             bearing: Bearing::new(az_deg.to_radians(), el_deg.to_radians()),
             scale,
+            strength: None,
             descriptor: None,
         }
     }

@@ -33,6 +33,22 @@ pub struct Feature {
     /// The region's descriptor, where one was computed.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub descriptor: Option<Descriptor>,
+    /// How strongly the detector saw it, where that was measured (the
+    /// stability model's attributes: see `cataglyph_features::stability`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub strength: Option<Strength>,
+}
+
+/// What the detector saw of a feature beyond its place and size: the
+/// image's contrast over the region and the detector's own response.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Strength {
+    /// Standard deviation of the grey values over the region's ellipse,
+    /// in units of the full grey range (0 to 1; a uniform region is 0).
+    pub contrast: f64,
+    /// The detector's response: DoG's contrast at the extremum; 0 for MSER,
+    /// whose regions OpenCV reports without a stability figure.
+    pub response: f64,
 }
 
 impl Feature {
@@ -42,6 +58,7 @@ impl Feature {
             bearing,
             scale: 0.0,
             descriptor: None,
+            strength: None,
         }
     }
 }

@@ -22,12 +22,13 @@ pub mod image;
 pub mod lanes;
 mod pose;
 mod signature;
+pub mod stability;
 pub mod strip;
 
 pub use bearing::Bearing;
 pub use camera::Pinhole;
 pub use duplicates::Duplicates;
-pub use feature::{Descriptor, Feature};
+pub use feature::{Descriptor, Feature, Strength};
 pub use image::Gray;
 pub use pose::Pose2;
 pub use signature::{PlaceId, Signature};

@@ -2,7 +2,7 @@
 //! seam, descriptors, and each region reduced to a bearing.
 
 use cataglyph_core::geometry::ImageGeometry;
-use cataglyph_core::{Bearing, Feature};
+use cataglyph_core::{Bearing, Feature, Strength};
 use serde::{Deserialize, Serialize};
 
 use cataglyph_core::Gray;
@@ -138,6 +138,10 @@ impl Extractor {
                     bearing,
                     scale: angular_size(geometry, &r),
                     descriptor,
+                    strength: Some(Strength {
+                        contrast: contrast(img, &r, wraps(geometry)),
+                        response: r.response,
+                    }),
                 };
                 Some((r, feature))
             })
@@ -153,11 +157,7 @@ impl Extractor {
     ) -> Result<Vec<(Region, Option<cataglyph_core::Descriptor>)>, FeatureError> {
         geometry.validate()?;
         geometry.check_image_size(img.width(), img.height())?;
-        let wraps = matches!(
-            geometry,
-            ImageGeometry::Cylindrical { .. } | ImageGeometry::Equirectangular { .. }
-        );
-        let pad = if wraps {
+        let pad = if wraps(geometry) {
             self.seam_padding.min(img.width())
         } else {
             0
@@ -181,6 +181,66 @@ impl Extractor {
             .filter(|(r, _)| r.x >= -0.5 && r.x < width - 0.5)
             .collect())
     }
+}
+
+/// Whether an image of `geometry` is a full turn whose columns wrap round.
+fn wraps(geometry: &ImageGeometry) -> bool {
+    matches!(
+        geometry,
+        ImageGeometry::Cylindrical { .. } | ImageGeometry::Equirectangular { .. }
+    )
+}
+
+/// Most samples along each axis of a region's ellipse for its contrast.
+const CONTRAST_SAMPLES: f64 = 24.0;
+
+/// The standard deviation of `img`'s grey values over the ellipse of `r`
+/// (`(p - c)^T M^-1 (p - c) <= 4`, the region's own area and shape), in
+/// units of the grey range; columns wrap round when `wrap` (a full turn).
+/// At most [`CONTRAST_SAMPLES`] rows and columns of the ellipse's bounding
+/// box are read, evenly spaced; 0 for a region with no pixel in the image.
+fn contrast(img: &Gray, r: &Region, wrap: bool) -> f64 {
+    let [xx, xy, yy] = r.moments;
+    let det = xx * yy - xy * xy;
+    if det.is_nan() || det <= 0.0 {
+        return 0.0;
+    }
+    // M^-1 = [yy, -xy; -xy, xx] / det.
+    let (ia, ib, ic) = (yy / det, -xy / det, xx / det);
+    let (hx, hy) = (2.0 * xx.sqrt(), 2.0 * yy.sqrt());
+    let (sx, sy) = (
+        (2.0 * hx / CONTRAST_SAMPLES).max(1.0),
+        (2.0 * hy / CONTRAST_SAMPLES).max(1.0),
+    );
+    let (w, h) = (i64::from(img.width()), i64::from(img.height()));
+    let (mut n, mut sum, mut sum2) = (0.0f64, 0.0f64, 0.0f64);
+    let mut dy = -hy;
+    while dy <= hy {
+        let mut dx = -hx;
+        while dx <= hx {
+            if ia * dx * dx + 2.0 * ib * dx * dy + ic * dy * dy <= 4.0 {
+                let (mut x, y) = ((r.x + dx).round() as i64, (r.y + dy).round() as i64);
+                if wrap {
+                    x = x.rem_euclid(w);
+                }
+                if (0..w).contains(&x) && (0..h).contains(&y) {
+                    if let Some(v) = img.get(x as u32, y as u32) {
+                        let v = f64::from(v) / 255.0;
+                        n += 1.0;
+                        sum += v;
+                        sum2 += v * v;
+                    }
+                }
+            }
+            dx += sx;
+        }
+        dy += sy;
+    }
+    if n < 1.0 {
+        return 0.0;
+    }
+    let mean = sum / n;
+    (sum2 / n - mean * mean).max(0.0).sqrt()
 }
 
 impl Extractor {
@@ -256,5 +316,44 @@ mod tests {
         json.as_object_mut().unwrap().remove("orientation");
         let old: Extractor = serde_json::from_value(json).unwrap();
         assert_eq!(old.orientation, RegionOrientation::Upright);
+    }
+
+    /// A disc of radius `r` pixels at (x, y).
+    fn disc(x: f64, y: f64, r: f64) -> Region {
+        Region {
+            x,
+            y,
+            area: std::f64::consts::PI * r * r,
+            moments: [r * r / 4.0, 0.0, r * r / 4.0],
+            size: 2.0 * r,
+            angle: None,
+            response: 0.0,
+        }
+    }
+
+    #[test]
+    fn contrast_is_the_spread_of_the_grey_levels_over_the_region() {
+        // Columns 0..50 black, 50..100 white.
+        let pixels = (0..100 * 60)
+            .map(|i| if i % 100 < 50 { 0 } else { 255 })
+            .collect();
+        let img = Gray::new(100, 60, pixels).unwrap();
+        // Inside one half: no contrast.
+        assert_eq!(contrast(&img, &disc(20.0, 30.0, 8.0), false), 0.0);
+        // Across the edge, half and half: the spread of 0 and 1, one half.
+        let across = contrast(&img, &disc(49.5, 30.0, 20.0), false);
+        assert!((across - 0.5).abs() < 0.03, "{across}");
+        // Across the seam of a full turn (white at the end, black at the
+        // start) only when the columns wrap.
+        let seam = disc(99.0, 30.0, 10.0);
+        assert!(contrast(&img, &seam, true) > 0.4);
+        assert_eq!(contrast(&img, &seam, false), 0.0);
+        // No pixel in the image, or a degenerate ellipse: 0, never NaN.
+        assert_eq!(contrast(&img, &disc(500.0, 500.0, 3.0), false), 0.0);
+        let flat = Region {
+            moments: [0.0, 0.0, 0.0],
+            ..disc(50.0, 30.0, 5.0)
+        };
+        assert_eq!(contrast(&img, &flat, false), 0.0);
     }
 }

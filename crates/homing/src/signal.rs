@@ -10,6 +10,14 @@ pub enum HomingSignal {
     /// The paper: the ALV home vector (Eq. 5) of the band's features,
     /// compass-aligned, no matching.
     Alv,
+    /// The paper's future work: the ALV of the stable features only, no
+    /// matching for the direction. A map marks each place's features stable
+    /// when its neighbours see them again, and fits a model that predicts
+    /// the mark from a feature's own attributes
+    /// ([`cataglyph_core::stability`]); both snapshots (the place's and the
+    /// live one) hold the features the model calls stable. Arrival by the
+    /// verified geometry against the place's signature.
+    AlvStable,
     /// The ALV over corresponding landmarks only
     /// ([`matched_home_vector`](crate::matched_home_vector)): the features of
     /// the current view that match (ratio test, mutual) the home view's, and
@@ -28,19 +36,27 @@ pub enum HomingSignal {
 
 impl HomingSignal {
     /// Every signal, in the order of the documentation.
-    pub const ALL: [HomingSignal; 4] = [Self::Alv, Self::AlvMatched, Self::Scale, Self::Essential];
+    pub const ALL: [HomingSignal; 5] = [
+        Self::Alv,
+        Self::AlvStable,
+        Self::AlvMatched,
+        Self::Scale,
+        Self::Essential,
+    ];
 
     /// The signal's name on the command line and in JSON.
     pub fn name(self) -> &'static str {
         match self {
             Self::Alv => "alv",
+            Self::AlvStable => "alv-stable",
             Self::AlvMatched => "alv-matched",
             Self::Scale => "scale",
             Self::Essential => "essential",
         }
     }
 
-    /// Whether the signal matches descriptors (the views need them).
+    /// Whether the signal matches descriptors (the views need them; the
+    /// stable ALV for its arrival).
     pub fn needs_descriptors(self) -> bool {
         !matches!(self, Self::Alv)
     }
@@ -105,7 +121,7 @@ mod tests {
             HomingSignal::parse_list("scale, alv,scale"),
             Ok(vec![HomingSignal::Scale, HomingSignal::Alv])
         );
-        assert_eq!(HomingSignal::parse_list("all").unwrap().len(), 4);
+        assert_eq!(HomingSignal::parse_list("all").unwrap().len(), 5);
         assert!(HomingSignal::parse_list("alv,,scale").is_err());
     }
 }

@@ -108,6 +108,7 @@ fn signature(k: u32) -> Signature {
         .map(|p| Feature {
             bearing: Bearing::from_vector(p).unwrap(),
             scale: 0.0,
+            strength: None,
             descriptor: Some(Descriptor(sift_like(&mut rng))),
         })
         .collect();
@@ -138,6 +139,7 @@ fn query_near(k: u32) -> Vec<Feature> {
             Feature {
                 bearing: Bearing::from_vector(&noisy(&mut rng, &x1)).unwrap(),
                 scale: 0.0,
+                strength: None,
                 descriptor: Some(Descriptor(d)),
             }
         })
@@ -145,6 +147,7 @@ fn query_near(k: u32) -> Vec<Feature> {
     features.extend((0..250).map(|_| Feature {
         bearing: Bearing::from_vector(&unit(&mut rng)).unwrap(),
         scale: 0.0,
+        strength: None,
         descriptor: Some(Descriptor(sift_like(&mut rng))),
     }));
     features

@@ -41,9 +41,11 @@ pub mod essential;
 pub mod matching;
 pub mod ransac;
 pub mod recognition;
+mod stability;
 pub mod vocabulary;
 
 pub use error::LocalizeError;
+pub use stability::stability_marks;
 
 pub use cataglyph_core::Duplicates;
 pub use recognition::{

@@ -268,11 +268,13 @@ impl std::str::FromStr for LandmarkSource {
 
 /// A signature's descriptors with the unit bearing and the angular size of
 /// each one's feature.
-type Described = (DescriptorSet, Vec<Vector3<f64>>, Vec<f64>);
+/// Descriptors, unit bearings and angular sizes of the described features,
+/// and each one's index in the features given.
+type Described = (DescriptorSet, Vec<Vector3<f64>>, Vec<f64>, Vec<usize>);
 
 /// The matches of a query with `place` as landmark pairs.
 fn landmark_pairs(query: &Described, place: &Place, matches: &[Match]) -> Vec<LandmarkPair> {
-    let (_, bearings, scales) = query;
+    let (_, bearings, scales, _) = query;
     matches
         .iter()
         .filter_map(|m| {
@@ -301,21 +303,19 @@ fn described(
     features: &[Feature],
     duplicates: Option<Duplicates>,
 ) -> Result<Option<Described>, LocalizeError> {
-    let distinct;
-    let features = match duplicates {
-        Some(d) => {
-            distinct = d.distinct(features);
-            &distinct[..]
-        }
-        None => features,
+    let kept = match duplicates {
+        Some(d) => d.kept(features, |f| f),
+        None => (0..features.len()).collect(),
     };
-    Ok(DescriptorSet::from_features(features)?.map(|(set, idx)| {
+    let distinct: Vec<Feature> = kept.iter().map(|&i| features[i].clone()).collect();
+    Ok(DescriptorSet::from_features(&distinct)?.map(|(set, idx)| {
         let bearings = idx
             .iter()
-            .map(|&i| features[i].bearing.to_unit_vector())
+            .map(|&i| distinct[i].bearing.to_unit_vector())
             .collect();
-        let scales = idx.iter().map(|&i| features[i].scale).collect();
-        (set, bearings, scales)
+        let scales = idx.iter().map(|&i| distinct[i].scale).collect();
+        let origin = idx.iter().map(|&i| kept[i]).collect();
+        (set, bearings, scales, origin)
     }))
 }
 
@@ -345,7 +345,7 @@ impl PlaceRecognizer {
                 return Err(LocalizeError::DuplicatePlace(s.id));
             }
             let (descriptors, bearings, scales) = match described(&s.features, config.duplicates)? {
-                Some(d) => d,
+                Some((d, b, s, _)) => (d, b, s),
                 None => (
                     DescriptorSet::new(dim.unwrap_or(1), [])?,
                     Vec::new(),
@@ -529,7 +529,8 @@ impl PlaceRecognizer {
     /// The query's descriptors and bearings, checked against the map's
     /// descriptor length; `None` without a descriptor.
     fn query(&self, query: &[Feature]) -> Result<Option<Described>, LocalizeError> {
-        let Some((descriptors, bearings, scales)) = described(query, self.config.duplicates)?
+        let Some((descriptors, bearings, scales, origin)) =
+            described(query, self.config.duplicates)?
         else {
             return Ok(None);
         };
@@ -542,7 +543,7 @@ impl PlaceRecognizer {
                 });
             }
         }
-        Ok(Some((descriptors, bearings, scales)))
+        Ok(Some((descriptors, bearings, scales, origin)))
     }
 
     /// Verifies the candidate places (indices) and ranks them.
@@ -580,6 +581,37 @@ impl PlaceRecognizer {
     /// Verifies `matches` of the query with `place`: the hypothesis when the
     /// geometry explains at least the minimum of inliers.
     fn verify(&self, query: &Described, place: &Place, matches: &[Match]) -> Option<Hypothesis> {
+        self.verified(query, place, matches).map(|(h, _)| h)
+    }
+
+    /// The features of `query` (indices into it) that the verified geometry
+    /// against `place` explains: those seen again from the place, by
+    /// descriptor and at a bearing the two views' geometry agrees with.
+    /// Empty when nothing verifies, for a query without descriptors or an
+    /// unknown place.
+    pub fn reseen(&self, query: &[Feature], place: PlaceId) -> Result<Vec<usize>, LocalizeError> {
+        let Some(p) = self.places.iter().find(|p| p.id == place) else {
+            return Ok(Vec::new());
+        };
+        let Some(described) = self.query(query)? else {
+            return Ok(Vec::new());
+        };
+        let matches = self.matches(&described, p);
+        let mut seen: Vec<usize> = self
+            .verified(&described, p, &matches)
+            .map(|(_, inliers)| inliers.iter().map(|m| described.3[m.query]).collect())
+            .unwrap_or_default();
+        seen.sort_unstable();
+        Ok(seen)
+    }
+
+    /// [`Self::verify`], with the matches the hypothesis explains.
+    fn verified(
+        &self,
+        query: &Described,
+        place: &Place,
+        matches: &[Match],
+    ) -> Option<(Hypothesis, Vec<Match>)> {
         let bearings = &query.1;
         // Fewer matches than the inliers a hypothesis needs: no RANSAC can
         // help, and on a handful of chance matches it would run to its limit.
@@ -659,7 +691,7 @@ impl PlaceRecognizer {
                 .filter(|&k| place.textured[k] && matched[k])
                 .count() as u8,
         };
-        Some(Hypothesis {
+        let hypothesis = Hypothesis {
             parallax: quantile(0.5),
             parallax_upper: quantile(0.8),
             coverage,
@@ -672,7 +704,8 @@ impl PlaceRecognizer {
             direction: pose.direction_azimuth(),
             pose,
             landmarks,
-        })
+        };
+        Some((hypothesis, explained))
     }
 }
 

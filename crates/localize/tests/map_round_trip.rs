@@ -29,6 +29,7 @@ fn features(pts: &[(Vector3<f64>, Vec<f32>)], eye: Vector3<f64>) -> Vec<Feature>
         .map(|(p, d)| Feature {
             bearing: Bearing::from_vector(&(p - eye)).unwrap(),
             scale: 0.01,
+            strength: None,
             descriptor: Some(Descriptor(d.clone())),
         })
         .collect()

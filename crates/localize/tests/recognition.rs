@@ -10,7 +10,7 @@
 use cataglyph_core::angle::angular_difference;
 use cataglyph_core::{Bearing, Descriptor, Feature, PlaceId, Pose2, Signature};
 use cataglyph_localize::vocabulary::VocabularyConfig;
-use cataglyph_localize::{GeometryModel, PlaceRecognizer, RecognizerConfig};
+use cataglyph_localize::{stability_marks, GeometryModel, PlaceRecognizer, RecognizerConfig};
 use nalgebra::Vector3;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -73,6 +73,7 @@ fn observe(
                     world_bearing.elevation + noise.sample(rng),
                 ),
                 scale: 0.0,
+                strength: None,
                 descriptor: Some(Descriptor(look(d, rng))),
             }
         })
@@ -119,17 +120,90 @@ fn query(w: &World, pose: &Pose2, rng: &mut ChaCha8Rng) -> Vec<Feature> {
         .into_iter()
         .filter(|_| rng.gen_bool(0.7))
         .collect();
-    f.extend((0..100).map(|_| Feature {
-        bearing: Bearing::new(
-            rng.gen_range(0.0..std::f64::consts::TAU),
-            rng.gen_range(-0.5..0.5),
-        ),
-        scale: 0.0,
-        descriptor: Some(Descriptor(
-            (0..128).map(|_| f32::from(rng.gen::<u8>())).collect(),
-        )),
-    }));
+    f.extend(strangers(rng, 100));
     f
+}
+
+/// `n` features of nothing in the world: random bearings and descriptors.
+fn strangers(rng: &mut ChaCha8Rng, n: usize) -> Vec<Feature> {
+    (0..n)
+        .map(|_| Feature {
+            bearing: Bearing::new(
+                rng.gen_range(0.0..std::f64::consts::TAU),
+                rng.gen_range(-0.5..0.5),
+            ),
+            scale: 0.0,
+            strength: None,
+            descriptor: Some(Descriptor(
+                (0..128).map(|_| f32::from(rng.gen::<u8>())).collect(),
+            )),
+        })
+        .collect()
+}
+
+#[test]
+fn features_seen_again_from_a_neighbour_are_stable_and_strangers_are_not() {
+    let w = world(7);
+    let mut places = map(&w);
+    let mut rng = ChaCha8Rng::seed_from_u64(3);
+    // Place 6, (2, 2) m, inside the grid, gets 100 strangers of its own.
+    let n = places[6].features.len();
+    places[6].features.extend(strangers(&mut rng, 100));
+    let r = PlaceRecognizer::new(&places, RecognizerConfig::default()).unwrap();
+    // Against place 7, 2 m east: what it sees again is what both see.
+    let seen = r.reseen(&places[6].features, PlaceId(7)).unwrap();
+    let theirs: Vec<&Descriptor> = places[7]
+        .features
+        .iter()
+        .filter_map(|f| f.descriptor.as_ref())
+        .collect();
+    let shared: Vec<usize> = (0..n)
+        .filter(|&i| theirs.contains(&places[6].features[i].descriptor.as_ref().unwrap()))
+        .collect();
+    assert!(seen.iter().all(|i| shared.contains(i)), "{seen:?}");
+    assert!(
+        seen.len() * 10 >= shared.len() * 8,
+        "{} of {} shared",
+        seen.len(),
+        shared.len()
+    );
+    assert_eq!(
+        r.reseen(&places[6].features, PlaceId(99)).unwrap(),
+        Vec::<usize>::new()
+    );
+
+    // Marks over the grid's four-neighbours.
+    let neighbours = |id: PlaceId| -> Vec<PlaceId> {
+        let (x, y) = (id.0 as usize % GRID, id.0 as usize / GRID);
+        let mut out = Vec::new();
+        if x > 0 {
+            out.push(id.0 - 1);
+        }
+        if x + 1 < GRID {
+            out.push(id.0 + 1);
+        }
+        if y > 0 {
+            out.push(id.0 - GRID as u32);
+        }
+        if y + 1 < GRID {
+            out.push(id.0 + GRID as u32);
+        }
+        out.into_iter().map(PlaceId).collect()
+    };
+    let list: Vec<(PlaceId, &[Feature])> = places
+        .iter()
+        .map(|p| (p.id, p.features.as_slice()))
+        .collect();
+    let marks = stability_marks(&r, &list, neighbours, 1).unwrap();
+    let six = &marks[6];
+    assert_eq!(six.len(), n + 100);
+    assert!(six[n..].iter().all(|&m| !m), "a stranger was marked stable");
+    let stable = six[..n].iter().filter(|&&m| m).count();
+    assert!(stable * 2 > n, "{stable} of {n} landmarks stable");
+    // Seen again by two neighbours: fewer.
+    let twice = stability_marks(&r, &list, neighbours, 2).unwrap();
+    let stable_twice = twice[6].iter().filter(|&&m| m).count();
+    assert!(stable_twice <= stable && stable_twice > 0, "{stable_twice}");
 }
 
 /// Fraction of queries whose top place is the nearest or a grid neighbour of
@@ -409,6 +483,7 @@ fn the_inliers_at_a_place_cover_it_and_a_copy_of_one_side_does_not() {
             rng.gen_range(-0.5..0.5),
         ),
         scale: 0.0,
+        strength: None,
         descriptor: Some(Descriptor(
             (0..128).map(|_| f32::from(rng.gen::<u8>())).collect(),
         )),

@@ -36,6 +36,12 @@ pub struct MapSummary {
     pub edges: usize,
     /// Words of the stored vocabulary, if any.
     pub vocabulary_words: Option<u64>,
+    /// Features marked stable (seen again from a neighbour), `None` for a
+    /// map without stability marks.
+    pub stable_features: Option<usize>,
+    /// Whether the map stores a stability model (`--homing alv-stable`
+    /// needs it).
+    pub stability_model: bool,
     /// Bounding box of the known poses: `[min x, min y, max x, max y]`, metres.
     pub extent: Option<[f64; 4]>,
 }
@@ -69,6 +75,15 @@ impl MapSummary {
                 .find_map(|f| f.descriptor.as_ref().map(|d| d.0.len())),
             edges: map.edges().len(),
             vocabulary_words: map.vocabulary().map(|v| v.words),
+            stable_features: map.places().iter().any(|p| p.stable.is_some()).then(|| {
+                map.places()
+                    .iter()
+                    .filter_map(|p| p.stable.as_ref())
+                    .flatten()
+                    .filter(|&&m| m)
+                    .count()
+            }),
+            stability_model: map.stability_model().is_some(),
             extent,
         }
     }
@@ -103,6 +118,14 @@ impl MapSummary {
             "vocabulary",
             self.vocabulary_words
                 .map_or("none".into(), |w| format!("{w} words")),
+        );
+        line(
+            "stability",
+            match (self.stable_features, self.stability_model) {
+                (Some(n), true) => format!("{n} features marked stable, with a model"),
+                (Some(n), false) => format!("{n} features marked stable, no model"),
+                (None, _) => "none (built before stability marks; alv-stable needs them)".into(),
+            },
         );
         line(
             "extent",
@@ -141,6 +164,12 @@ struct ExportFeature<'a> {
     scale_deg: f64,
     #[serde(skip_serializing_if = "Option::is_none")]
     descriptor: Option<&'a [f32]>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    contrast: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    response: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    stable: Option<bool>,
 }
 
 #[derive(Serialize)]
@@ -180,14 +209,17 @@ struct Export<'a> {
     places: Vec<ExportPlace<'a>>,
     edges: &'a [Edge],
     vocabulary: Option<ExportVocabulary<'a>>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    stability_model: Option<&'a cataglyph_core::stability::StabilityModel>,
 }
 
 /// Writes the map as JSON: `format`, `schema_version`, `provenance`, `places`
 /// (id, name, pose with `heading_deg`, `compass_deg`, image, features with
 /// `azimuth_deg`, `elevation_deg`, `scale_deg` and the descriptor values,
-/// the strip when there is one: its shape and cells, `null` for no value),
-/// `edges` and the vocabulary's format, word count and size in bytes (its
-/// binary content stays in the map).
+/// the feature's `contrast`, `response` and `stable` mark where the map has
+/// them, the strip when there is one: its shape and cells, `null` for no
+/// value), `edges`, the vocabulary's format, word count and size in bytes
+/// (its binary content stays in the map) and the `stability_model`, if any.
 pub fn write_json(map: &Map, out: impl Write) -> Result<(), MapError> {
     let places = map
         .places()
@@ -202,11 +234,15 @@ pub fn write_json(map: &Map, out: impl Write) -> Result<(), MapError> {
             features: p
                 .features
                 .iter()
-                .map(|f| ExportFeature {
+                .enumerate()
+                .map(|(i, f)| ExportFeature {
                     azimuth_deg: f.bearing.azimuth.to_degrees(),
                     elevation_deg: f.bearing.elevation.to_degrees(),
                     scale_deg: f.scale.to_degrees(),
                     descriptor: f.descriptor.as_ref().map(|d| d.0.as_slice()),
+                    contrast: f.strength.map(|s| s.contrast),
+                    response: f.strength.map(|s| s.response),
+                    stable: p.stable.as_ref().and_then(|m| m.get(i).copied()),
                 })
                 .collect(),
             strip: p.strip.as_ref().map(|s| ExportStrip {
@@ -230,6 +266,7 @@ pub fn write_json(map: &Map, out: impl Write) -> Result<(), MapError> {
             words: v.words,
             bytes: v.data.len(),
         }),
+        stability_model: map.stability_model(),
     };
     serde_json::to_writer_pretty(out, &export)?;
     Ok(())

@@ -24,7 +24,7 @@
 //! let path = dir.join("lab.sqlite");
 //! # let _ = std::fs::remove_file(&path);
 //! let mut writer = MapWriter::create(&path, &Provenance::new("mser", serde_json::json!({"delta": 5}))).unwrap();
-//! let feature = Feature { bearing: Bearing::new(0.5, 0.1), scale: 0.02, descriptor: Some(Descriptor(vec![3.0; 128])) };
+//! let feature = Feature { bearing: Bearing::new(0.5, 0.1), scale: 0.02, descriptor: Some(Descriptor(vec![3.0; 128])), strength: None };
 //! let a = writer.add_place(&NewPlace::new("0_0", vec![feature.clone()]).with_pose(Pose2::new(0.0, 0.0, 0.0))).unwrap();
 //! let b = writer.add_place(&NewPlace::new("0_1", vec![feature])).unwrap();
 //! writer.add_edge(a, b, Some(0.5)).unwrap();

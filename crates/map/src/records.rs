@@ -110,6 +110,10 @@ pub struct Place {
     /// Its true pose, for a place recorded in a simulation (see
     /// [`NewPlace::truth`]).
     pub truth: Option<Pose2>,
+    /// For each feature, whether it is stable (seen again from a neighbour
+    /// when the map was built); `None` for a map built before features were
+    /// marked.
+    pub stable: Option<Vec<bool>>,
 }
 
 impl Place {

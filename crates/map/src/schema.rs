@@ -85,6 +85,21 @@ CREATE TABLE truths (
 );
 ";
 
+/// The table of the features' strengths and stability marks, made with a
+/// map's first feature that has a strength: optional like `truths`. A row
+/// per feature with a strength; `stable` is NULL until the build marks it
+/// (1: seen again from a neighbour, 0: not).
+pub(crate) const CREATE_STRENGTHS: &str = "
+CREATE TABLE strengths (
+    place INTEGER NOT NULL REFERENCES places(id),
+    idx INTEGER NOT NULL,
+    contrast REAL NOT NULL,
+    response REAL NOT NULL,
+    stable INTEGER CHECK (stable IN (0, 1)),
+    PRIMARY KEY (place, idx)
+) WITHOUT ROWID;
+";
+
 /// Keys of the `meta` table.
 pub(crate) mod keys {
     pub const SCHEMA_VERSION: &str = "schema_version";
@@ -94,6 +109,7 @@ pub(crate) mod keys {
     pub const WRITER: &str = "writer";
     pub const PLACES: &str = "place_count";
     pub const FEATURES: &str = "feature_count";
+    pub const STABILITY_MODEL: &str = "stability_model";
 }
 
 /// Values of the `state` key.

@@ -9,7 +9,8 @@
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 
-use cataglyph_core::{Bearing, Feature, PlaceId, Pose2, Signature, Strip, StripSpec};
+use cataglyph_core::stability::StabilityModel;
+use cataglyph_core::{Bearing, Feature, PlaceId, Pose2, Signature, Strength, Strip, StripSpec};
 use cataglyph_planner::{PlanError, Planner};
 use rusqlite::{params, Connection, OpenFlags};
 
@@ -122,6 +123,14 @@ impl MapWriter {
             if finite(f.scale, "a scale")? < 0.0 {
                 return Err(MapError::Invalid("a feature has a negative scale".into()));
             }
+            if let Some(st) = &f.strength {
+                if !(st.contrast.is_finite() && st.contrast >= 0.0 && st.response.is_finite()) {
+                    return Err(MapError::Invalid(format!(
+                        "a feature's strength ({}, {}) is not a contrast of at least 0 and a finite response",
+                        st.contrast, st.response
+                    )));
+                }
+            }
             if let Some(d) = &f.descriptor {
                 if d.0.is_empty() || !d.0.iter().all(|v| v.is_finite()) {
                     return Err(MapError::Invalid(
@@ -192,6 +201,19 @@ impl MapWriter {
                 d
             ])?;
         }
+        if place.features.iter().any(|f| f.strength.is_some()) {
+            if !has_table(&self.conn, "strengths")? {
+                self.conn.execute_batch(schema::CREATE_STRENGTHS)?;
+            }
+            let mut insert = self.conn.prepare_cached(
+                "INSERT INTO strengths (place, idx, contrast, response) VALUES (?1, ?2, ?3, ?4)",
+            )?;
+            for (i, f) in place.features.iter().enumerate() {
+                if let Some(st) = &f.strength {
+                    insert.execute(params![id.0, i as i64, st.contrast, st.response])?;
+                }
+            }
+        }
         if let Some(t) = &place.truth {
             let (x, y, heading) = (
                 finite(t.x, "true x")?,
@@ -255,6 +277,67 @@ impl MapWriter {
         Ok(())
     }
 
+    /// Marks the features of the place `place` (added before) stable or
+    /// not, one mark per feature in their order (replacing marks made
+    /// before). An error for an unknown place, a count of marks that is not
+    /// the place's feature count, or a feature without a strength (the
+    /// stability model learns from the strengths).
+    pub fn set_stability(&mut self, place: PlaceId, stable: &[bool]) -> Result<(), MapError> {
+        if place.0 >= self.places {
+            return Err(MapError::Invalid(format!(
+                "stability marks for place {place}, which is not in the map"
+            )));
+        }
+        let features: i64 = self.conn.query_row(
+            "SELECT count(*) FROM features WHERE place = ?1",
+            [place.0],
+            |r| r.get(0),
+        )?;
+        if features != stable.len() as i64 {
+            return Err(MapError::Invalid(format!(
+                "{} stability marks for place {place} of {features} features",
+                stable.len()
+            )));
+        }
+        let with_strength: i64 = if has_table(&self.conn, "strengths")? {
+            self.conn.query_row(
+                "SELECT count(*) FROM strengths WHERE place = ?1",
+                [place.0],
+                |r| r.get(0),
+            )?
+        } else {
+            0
+        };
+        if with_strength != features {
+            return Err(MapError::Invalid(format!(
+                "place {place} has {with_strength} of {features} features with a strength: stability marks need them all"
+            )));
+        }
+        let mut update = self
+            .conn
+            .prepare_cached("UPDATE strengths SET stable = ?3 WHERE place = ?1 AND idx = ?2")?;
+        for (i, &m) in stable.iter().enumerate() {
+            update.execute(params![place.0, i as i64, i64::from(m)])?;
+        }
+        Ok(())
+    }
+
+    /// Stores the model that predicts a feature's stability mark from its
+    /// attributes (replacing one stored before); an error for a model that
+    /// does not validate.
+    pub fn set_stability_model(&mut self, model: &StabilityModel) -> Result<(), MapError> {
+        model
+            .validate()
+            .map_err(|e| MapError::Invalid(e.to_string()))?;
+        let text = serde_json::to_string(model)
+            .map_err(|e| MapError::Invalid(format!("the stability model: {e}")))?;
+        self.conn.execute(
+            "INSERT OR REPLACE INTO meta (key, value) VALUES (?1, ?2)",
+            params![keys::STABILITY_MODEL, text],
+        )?;
+        Ok(())
+    }
+
     /// Stores the map's vocabulary (replacing one stored before).
     pub fn set_vocabulary(&mut self, vocabulary: &StoredVocabulary) -> Result<(), MapError> {
         if vocabulary.format.is_empty() {
@@ -296,6 +379,7 @@ pub struct Map {
     places: Vec<Place>,
     edges: Vec<Edge>,
     vocabulary: Option<StoredVocabulary>,
+    stability_model: Option<StabilityModel>,
 }
 
 impl Map {
@@ -356,6 +440,14 @@ impl Map {
     /// The stored vocabulary, if the map has one.
     pub fn vocabulary(&self) -> Option<&StoredVocabulary> {
         self.vocabulary.as_ref()
+    }
+
+    /// The model that predicts a feature's stability from its attributes,
+    /// if the map has one (maps built before stability marks have none).
+    /// It is stored as built: check it with
+    /// [`StabilityModel::validate`] before use.
+    pub fn stability_model(&self) -> Option<&StabilityModel> {
+        self.stability_model.as_ref()
     }
 
     /// The place graph of the map, for planning and for the neighbours of a
@@ -427,6 +519,7 @@ fn load(conn: &Connection, path: &Path, version: u32) -> Result<Map, MapError> {
             features: Vec::new(),
             strip: None,
             truth: None,
+            stable: None,
         });
     }
     drop(rows);
@@ -473,6 +566,7 @@ fn load(conn: &Connection, path: &Path, version: u32) -> Result<Map, MapError> {
             bearing: Bearing::new(az, el),
             scale,
             descriptor,
+            strength: None,
         });
         features += 1;
     }
@@ -488,6 +582,13 @@ fn load(conn: &Connection, path: &Path, version: u32) -> Result<Map, MapError> {
         load_strips(conn, &index, &mut places, &corrupt)?;
     }
     load_truths(conn, &index, &mut places, &corrupt)?;
+    load_strengths(conn, &index, &mut places, &corrupt)?;
+    let stability_model = schema::meta(conn, keys::STABILITY_MODEL)?
+        .map(|text| {
+            serde_json::from_str::<StabilityModel>(&text)
+                .map_err(|e| corrupt(format!("the stability model: {e}")))
+        })
+        .transpose()?;
 
     let mut stmt = conn.prepare("SELECT a, b, weight FROM edges ORDER BY a, b")?;
     let mut rows = stmt.query([])?;
@@ -547,7 +648,65 @@ fn load(conn: &Connection, path: &Path, version: u32) -> Result<Map, MapError> {
         places,
         edges,
         vocabulary,
+        stability_model,
     })
+}
+
+/// The strengths and stability marks of the optional `strengths` table into
+/// the places' features, if the map has one. A place's marks are kept only
+/// when every one of its features has one.
+fn load_strengths(
+    conn: &Connection,
+    index: &HashMap<PlaceId, usize>,
+    places: &mut [Place],
+    corrupt: &dyn Fn(String) -> MapError,
+) -> Result<(), MapError> {
+    if !has_table(conn, "strengths")? {
+        return Ok(());
+    }
+    let mut marks: Vec<Vec<Option<bool>>> = places
+        .iter()
+        .map(|p| vec![None; p.features.len()])
+        .collect();
+    let mut stmt = conn.prepare(
+        "SELECT place, idx, contrast, response, stable FROM strengths ORDER BY place, idx",
+    )?;
+    let mut rows = stmt.query([])?;
+    while let Some(r) = rows.next()? {
+        let place: i64 = r.get(0)?;
+        let idx: i64 = r.get(1)?;
+        let owner = owner(index, place, "a strength", corrupt)?;
+        let feature = usize::try_from(idx)
+            .ok()
+            .filter(|&i| i < places[owner].features.len())
+            .ok_or_else(|| {
+                corrupt(format!(
+                    "a strength of feature {idx} of place {place}, which does not exist"
+                ))
+            })?;
+        let (contrast, response): (f64, f64) = (r.get(2)?, r.get(3)?);
+        if !(contrast.is_finite() && contrast >= 0.0 && response.is_finite()) {
+            return Err(corrupt(format!(
+                "feature {idx} of place {place} has an invalid strength"
+            )));
+        }
+        places[owner].features[feature].strength = Some(Strength { contrast, response });
+        let stable: Option<i64> = r.get(4)?;
+        marks[owner][feature] = match stable {
+            None => None,
+            Some(0) => Some(false),
+            Some(1) => Some(true),
+            Some(v) => {
+                return Err(corrupt(format!(
+                    "feature {idx} of place {place} has the stability mark {v}"
+                )))
+            }
+        };
+    }
+    for (p, m) in places.iter_mut().zip(marks) {
+        p.stable = m.into_iter().collect();
+    }
+    Ok(())
 }
 
 /// The strips of a map of schema version 2 or later into its places.

@@ -28,6 +28,7 @@ fn features(rng: &mut ChaCha8Rng, n: usize) -> Vec<Feature> {
             ),
             scale: rng.gen_range(0.0..0.1),
             // Every fifth feature has no descriptor.
+            strength: None,
             descriptor: (i % 5 != 0)
                 .then(|| Descriptor((0..128).map(|_| f32::from(rng.gen::<u8>())).collect())),
         })
@@ -152,6 +153,7 @@ fn bad_content_is_refused_when_written() {
     let f = |d: Vec<f32>| Feature {
         bearing: Bearing::new(0.0, 0.0),
         scale: 0.0,
+        strength: None,
         descriptor: Some(Descriptor(d)),
     };
     let a = w

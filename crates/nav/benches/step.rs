@@ -1,7 +1,7 @@
 //! What one homing step of the loop costs on the bundled robot-lab map: the
 //! rendered panorama, its features with and without descriptors, the
-//! essential-matrix check against one place, the matched ALV's and the
-//! scale-space home vector against it, a global localisation, and the
+//! essential-matrix check against one place, the matched ALV's, the stable
+//! ALV's and the scale-space home vector against it, a global localisation, and the
 //! visual heading fixes on top of it: the verified geometry's (given the
 //! localisation) and the image-difference compass's (the panorama's strip
 //! against the place's, and the strip itself).
@@ -75,6 +75,24 @@ fn step(c: &mut Criterion) {
                 .shared_landmarks(&features, target, band, LandmarkSource::Matches)
                 .unwrap();
             matched_vector(&pairs, 0.5, home).unwrap()
+        })
+    });
+    let model = nav.stability().unwrap();
+    let stable_home = cataglyph_homing::Snapshot::new(
+        band.select(nav.place(target).unwrap().stable.as_deref().unwrap(), |b| b)
+            .copied()
+            .collect(),
+        home,
+    );
+    g.bench_function("stable ALV home vector against the next place", |b| {
+        b.iter(|| {
+            let kept = model.stable(&features).unwrap();
+            let bearings: Vec<_> = kept.iter().map(|f| f.bearing).collect();
+            let now = cataglyph_homing::Snapshot::new(
+                band.select(&bearings, |b| b).copied().collect(),
+                0.5,
+            );
+            cataglyph_homing::home_vector(&now, &stable_home).unwrap()
         })
     });
     g.bench_function("scale-space home vector against the next place", |b| {

@@ -89,6 +89,9 @@ pub enum MapProblem {
         /// Why it does not read.
         message: String,
     },
+    /// The stable ALV on a map without stability marks or model.
+    #[error("--homing alv-stable needs the map's stability marks: {0}")]
+    NoStability(String),
     /// A map built with a detector this program does not have.
     #[error("the map was built with the detector '{0}', which this program does not have")]
     UnknownDetector(String),

@@ -3,9 +3,11 @@
 
 use std::collections::HashMap;
 
+use cataglyph_core::stability::StabilityModel;
 use cataglyph_core::{Bearing, Feature, PlaceId, Pose2, Strip};
 use cataglyph_homing::{
-    matched_home_vector, scale_home_vector, ElevationBand, HomeVector, ScaledPair, Snapshot,
+    home_vector, matched_home_vector, scale_home_vector, ElevationBand, HomeVector, ScaledPair,
+    Snapshot,
 };
 use cataglyph_localize::vocabulary::{Vocabulary, FORMAT};
 use cataglyph_localize::{LandmarkPair, LandmarkSource, PlaceRecognizer, RecognizerConfig};
@@ -48,6 +50,10 @@ pub struct NavPlace {
     pub compass: f64,
     /// Its features' bearings (the ALV snapshot before band selection).
     pub bearings: Vec<Bearing>,
+    /// The bearings of its features that the map's stability model calls
+    /// stable (the stable ALV's snapshot before band selection: the rule
+    /// that chooses the live panorama's); `None` in a map without a model.
+    pub stable: Option<Vec<Bearing>>,
     /// Its panorama's strip, for the image-difference compass (maps made
     /// before strips were stored have none).
     pub strip: Option<Strip>,
@@ -59,6 +65,8 @@ pub struct NavMap {
     index: HashMap<PlaceId, usize>,
     recognizer: PlaceRecognizer,
     planner: Planner,
+    /// The map's stability model, or why the stable ALV cannot use the map.
+    stability: Result<StabilityModel, String>,
 }
 
 impl NavMap {
@@ -66,6 +74,12 @@ impl NavMap {
     /// vocabulary, when it has one). Every place needs a compass heading: ALV
     /// homing aligns the snapshots by it.
     pub fn new(map: &Map, config: RecognizerConfig) -> Result<Self, NavError> {
+        let rebuild = "rebuild it with `cataglyph map build` (maps built before stability marks, or without edges, have none)";
+        let stability = match map.stability_model() {
+            None => Err(format!("the map has no stability model; {rebuild}")),
+            Some(m) => m.validate().map(|()| m.clone()).map_err(|e| e.to_string()),
+        };
+        let mut stability = stability;
         let mut places = Vec::with_capacity(map.places().len());
         for p in map.places() {
             let compass = p.compass.ok_or_else(|| MapProblem::NoCompass {
@@ -78,6 +92,16 @@ impl NavMap {
                 pose: p.pose,
                 compass,
                 bearings: p.features.iter().map(|f| f.bearing).collect(),
+                stable: match &stability {
+                    Ok(model) => match model.stable(&p.features) {
+                        Ok(kept) => Some(kept.iter().map(|f| f.bearing).collect()),
+                        Err(e) => {
+                            stability = Err(format!("place {}: {e}", p.name));
+                            None
+                        }
+                    },
+                    Err(_) => None,
+                },
                 strip: p.strip.clone(),
             });
         }
@@ -89,7 +113,48 @@ impl NavMap {
             index,
             recognizer,
             planner,
+            stability,
         })
+    }
+
+    /// How fast the stable ALV's home vector to the place `id` grows near
+    /// it, per metre: the median, over its graph neighbours with a pose, of
+    /// the length of the home vector from the neighbour's stable snapshot
+    /// to the place's (both in `band`, compass-aligned) over their
+    /// distance. The stable ALV's own arrival is a home vector shorter than
+    /// this times the arrival radius. `None` without a model, a pose or a
+    /// neighbour to measure it by.
+    pub fn stable_gradient(&self, id: PlaceId, band: ElevationBand) -> Option<f64> {
+        let snapshot = |p: &NavPlace| {
+            let bearings = p.stable.as_deref()?;
+            Some(Snapshot::new(
+                band.select(bearings, |b| b).copied().collect(),
+                p.compass,
+            ))
+        };
+        let place = self.place(id)?;
+        let (home, at) = (snapshot(place)?, place.pose?);
+        let mut rates: Vec<f64> = self
+            .neighbours(id)
+            .into_iter()
+            .filter_map(|n| {
+                let n = self.place(n)?;
+                let pose = n.pose?;
+                let distance = (pose.x - at.x).hypot(pose.y - at.y);
+                let v = home_vector(&snapshot(n)?, &home).ok()?;
+                (distance > 0.0).then(|| v.magnitude() / distance)
+            })
+            .collect();
+        rates.sort_by(f64::total_cmp);
+        rates.get(rates.len() / 2).copied()
+    }
+
+    /// The map's stability model (the stable ALV's filter of a live
+    /// panorama), or why the map has none that this build can use.
+    pub fn stability(&self) -> Result<&StabilityModel, MapProblem> {
+        self.stability
+            .as_ref()
+            .map_err(|why| MapProblem::NoStability(why.clone()))
     }
 
     /// Every place, in the map's order.

@@ -95,6 +95,7 @@ pub fn sweep_features(
                         feature: Feature {
                             bearing: pixel_bearing(reg, i, x, y),
                             scale: size / cam.fx,
+                            strength: f.strength,
                             descriptor: f.descriptor,
                         },
                     })

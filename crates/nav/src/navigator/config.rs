@@ -120,6 +120,11 @@ pub struct NavConfig {
     /// robot (on maps whose places have poses); `None` takes the images'
     /// word.
     pub odometry_gate: Option<OdometryGate>,
+    /// With [`HomingSignal::AlvStable`]: arrived also when the home vector
+    /// is shorter than it is at the arrival step from the place
+    /// ([`crate::NavMap::stable_gradient`]); `false`: the verified geometry
+    /// alone says "arrived".
+    pub home_vector_arrival: bool,
     /// The nominal homing step, metres.
     pub step: f64,
     /// At the goal, the homing signal says "arrived" once the halved step is
@@ -170,6 +175,7 @@ impl Default for NavConfig {
             via_arrival_parallax: 2.5f64.to_radians(),
             arrival_rule: ArrivalRule::default(),
             odometry_gate: Some(OdometryGate::default()),
+            home_vector_arrival: true,
             step: 0.25,
             arrival_step: 0.07,
             via_arrival_step: 0.13,

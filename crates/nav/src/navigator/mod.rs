@@ -50,7 +50,7 @@ pub use report::{
     SonarStep,
 };
 
-use step::{for_leg, AtPlace, Decision, Leg, Move, StepInput};
+use step::{for_leg, AtPlace, Decision, Leg, Move, StableLeg, StepInput};
 
 use crate::avoid::{Guard, Way};
 use crate::heading::{
@@ -340,6 +340,9 @@ impl<'m> Navigator<'m> {
     /// A navigator over `map`.
     pub fn new(map: &'m NavMap, config: NavConfig) -> Result<Self, NavError> {
         config.check()?;
+        if config.signal == HomingSignal::AlvStable {
+            map.stability()?;
+        }
         Ok(Self { map, config })
     }
 
@@ -746,8 +749,23 @@ impl<'m> Navigator<'m> {
                     parallax: arrival.parallax,
                 },
                 max_empty_in_row: self.config.max_empty_in_row,
+                stable: match self.config.signal {
+                    HomingSignal::AlvStable => Some(StableLeg {
+                        model: self.map.stability()?.clone(),
+                        home: Snapshot::new(
+                            in_band(target.stable.as_deref().unwrap_or_default(), band),
+                            target.compass,
+                        ),
+                        arrive_below: self
+                            .map
+                            .stable_gradient(to, band)
+                            .filter(|_| self.config.home_vector_arrival)
+                            .map(|g| g * arrival.step),
+                    }),
+                    _ => None,
+                },
             },
-        );
+        )?;
         let visual = run.heading.mode().uses_images();
         // Fixes from the verified geometry need descriptors; with a strip at
         // the place and a signal that needs none, the image-difference
@@ -809,6 +827,7 @@ impl<'m> Navigator<'m> {
             let decided = source.step(StepInput {
                 evidence: evidence.as_ref(),
                 current: &current,
+                features: &obs.features,
                 heading: heading.value,
                 rng: &mut run.rng,
             })?;
@@ -820,12 +839,12 @@ impl<'m> Navigator<'m> {
                 parallax,
                 signal,
             } = match decided {
-                Decision::Arrived if self.plausible(run, to, Claim::Arrival) => {
+                Decision::Arrived(by) if self.plausible(run, to, Claim::Arrival) => {
                     at_arrival = Some(obs);
-                    arrived_by = Some(ArrivedBy::Geometry);
+                    arrived_by = Some(by);
                     break None;
                 }
-                Decision::Arrived => {
+                Decision::Arrived(_) => {
                     match self.reckoned_step(run, to, &mut gated, &mut step_length) {
                         Ok(m) => m,
                         Err(why) => break Some(why),

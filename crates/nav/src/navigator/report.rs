@@ -234,6 +234,10 @@ pub enum ArrivedBy {
     Geometry,
     /// The halved step fell below the arrival step (the ALV's rule).
     Step,
+    /// The homing signal's own rule: the stable ALV's home vector became
+    /// shorter than it is at the arrival radius from the place
+    /// ([`crate::NavMap::stable_gradient`]).
+    HomeVector,
 }
 
 /// The account of one navigation.

@@ -10,16 +10,21 @@
 //!   turns back, falls below the arrival step;
 //! - the essential matrix: the verified matches show no parallax (below the
 //!   arrival parallax), or the ALV's rule;
-//! - the matched ALV and scale space: the verified matches show no parallax;
+//! - the matched ALV, the stable ALV and scale space: the verified matches
+//!   show no parallax (the stable ALV also by its home vector's length);
 //!   the halved step stops at half the arrival step instead of ending the
 //!   leg, so that a reversal far from the place is not an arrival.
 
 use cataglyph_core::angle::wrap_pi;
-use cataglyph_homing::{ElevationBand, HomingController, HomingFailure, Snapshot, Step, StepKind};
+use cataglyph_core::stability::StabilityModel;
+use cataglyph_core::Feature;
+use cataglyph_homing::{
+    home_vector, ElevationBand, HomingController, HomingFailure, Snapshot, Step, StepKind,
+};
 use cataglyph_localize::{Hypothesis, LandmarkPair, LandmarkSource, PlaceEvidence};
 use rand_chacha::ChaCha8Rng;
 
-use super::{ArrivalRule, HomingSignal};
+use super::{ArrivalRule, ArrivedBy, HomingSignal};
 use crate::places::{in_band, matched_vector, scale_vector};
 use crate::{MapProblem, NavError};
 
@@ -32,6 +37,8 @@ pub(super) struct StepInput<'a> {
     pub evidence: Option<&'a PlaceEvidence>,
     /// The band's bearings with the heading.
     pub current: &'a Snapshot,
+    /// The panorama's features (the stable ALV filters them).
+    pub features: &'a [Feature],
     /// The heading, radians, in the map's frame (see [`crate::heading`]).
     pub heading: f64,
     /// The run's seeded random numbers (the paper's random steps).
@@ -71,9 +78,10 @@ impl Move {
 
 /// What one step decided.
 pub(super) enum Decision {
-    /// The robot stands at the place: the leg has arrived, and the panorama
-    /// just taken (with descriptors) serves the confirmation.
-    Arrived,
+    /// The robot stands at the place (by the rule it says): the leg has
+    /// arrived, and the panorama just taken (with descriptors) serves the
+    /// confirmation.
+    Arrived(ArrivedBy),
     /// Move.
     Move(Move),
     /// The leg cannot go on: why.
@@ -82,12 +90,17 @@ pub(super) enum Decision {
 
 /// A homing signal: it directs the steps of one leg.
 pub(super) trait StepSource {
-    /// Whether its panoramas need descriptors.
-    fn needs_descriptors(&self) -> bool;
+    /// Whether its panoramas need descriptors (by default they do: the
+    /// verified geometry says "arrived").
+    fn needs_descriptors(&self) -> bool {
+        true
+    }
     /// Whether the halved step falling below the arrival step is an arrival
-    /// (the ALV's rule); otherwise the step stops halving at half the arrival
-    /// step and only the signal says "arrived".
-    fn arrives_by_step(&self) -> bool;
+    /// (the ALV's rule); otherwise (the default) the step stops halving at
+    /// half the arrival step and only the signal says "arrived".
+    fn arrives_by_step(&self) -> bool {
+        false
+    }
     /// The next step from what the robot sees now.
     fn step(&mut self, input: StepInput<'_>) -> Result<Decision, NavError>;
 }
@@ -147,6 +160,13 @@ impl AtPlace {
     fn holds(&self, h: &Hypothesis) -> bool {
         self.rule.at_place(h, self.parallax)
     }
+
+    /// The verified geometry of the step's matching (if any) when it does
+    /// not put the robot at the place; `None` when it does.
+    fn unless_arrived<'a>(&self, input: &StepInput<'a>) -> Option<Option<&'a Hypothesis>> {
+        let verified = input.evidence.and_then(|e| e.verified.as_ref());
+        (!verified.is_some_and(|h| self.holds(h))).then_some(verified)
+    }
 }
 
 /// The direction to the place from the essential matrix of the panorama
@@ -167,10 +187,6 @@ impl EssentialStep {
 }
 
 impl StepSource for EssentialStep {
-    fn needs_descriptors(&self) -> bool {
-        true
-    }
-
     fn arrives_by_step(&self) -> bool {
         true
     }
@@ -180,7 +196,7 @@ impl StepSource for EssentialStep {
             return self.fallback.step(input);
         };
         if self.arrival.holds(h) {
-            return Ok(Decision::Arrived);
+            return Ok(Decision::Arrived(ArrivedBy::Geometry));
         }
         Ok(Decision::Move(Move {
             direction: wrap_pi(h.direction + input.heading),
@@ -210,21 +226,12 @@ pub(super) struct SharedLandmarkStep {
 }
 
 impl StepSource for SharedLandmarkStep {
-    fn needs_descriptors(&self) -> bool {
-        true
-    }
-
-    fn arrives_by_step(&self) -> bool {
-        false
-    }
-
     fn step(&mut self, input: StepInput<'_>) -> Result<Decision, NavError> {
         // One matching (the loop's) serves the arrival check and the
         // landmarks.
-        let verified = input.evidence.and_then(|e| e.verified.as_ref());
-        if verified.is_some_and(|h| self.arrival.holds(h)) {
-            return Ok(Decision::Arrived);
-        }
+        let Some(verified) = self.arrival.unless_arrived(&input) else {
+            return Ok(Decision::Arrived(ArrivedBy::Geometry));
+        };
         let shared: &[LandmarkPair] = match (self.landmarks, input.evidence, verified) {
             (LandmarkSource::Matches, Some(e), _) => &e.landmarks,
             (LandmarkSource::Inliers, _, Some(h)) => &h.landmarks,
@@ -239,13 +246,80 @@ impl StepSource for SharedLandmarkStep {
             HomingSignal::Scale => scale_vector(&pairs, input.heading),
             _ => matched_vector(&pairs, input.heading, self.home_heading),
         };
-        match self.controller.step_from(vector, input.rng) {
-            Ok(s) => Ok(Decision::Move(Move {
-                parallax: verified.map(|h| h.parallax),
-                ..Move::of_alv(s, self.signal)
-            })),
-            Err(e) => Ok(Decision::Fail(e.to_string())),
+        Ok(controlled(
+            self.controller.step_from(vector, input.rng),
+            verified,
+            self.signal,
+        ))
+    }
+}
+
+/// The decision of a step that the ALV's controller made on a signal's
+/// home vector: the move, with the verified geometry's parallax, or why the
+/// leg cannot go on.
+fn controlled<E: std::fmt::Display>(
+    step: Result<Step, E>,
+    verified: Option<&Hypothesis>,
+    signal: HomingSignal,
+) -> Decision {
+    match step {
+        Ok(s) => Decision::Move(Move {
+            parallax: verified.map(|h| h.parallax),
+            ..Move::of_alv(s, signal)
+        }),
+        Err(e) => Decision::Fail(e.to_string()),
+    }
+}
+
+/// The paper's future work: the ALV (Eq. 5) of the stable features only.
+/// Both snapshots hold the features that the map's stability model calls
+/// stable (the place's, chosen when the map was loaded, and the live
+/// panorama's), in the band, compass-aligned: one rule on both sides.
+/// Arrival when the verified matches show no parallax, as for the matched
+/// ALV (the ALV's own reversal rule fires on the first reversal of a via
+/// leg), or by its own rule: the home vector is shorter than it is at the
+/// arrival radius from the place.
+pub(super) struct StableAlvStep {
+    model: StabilityModel,
+    band: ElevationBand,
+    home: Snapshot,
+    /// Arrived when the home vector is shorter than this (its own rule).
+    arrive_below: Option<f64>,
+    place: String,
+    arrival: AtPlace,
+    controller: HomingController,
+}
+
+impl StepSource for StableAlvStep {
+    fn step(&mut self, input: StepInput<'_>) -> Result<Decision, NavError> {
+        let Some(verified) = self.arrival.unless_arrived(&input) else {
+            return Ok(Decision::Arrived(ArrivedBy::Geometry));
+        };
+        if self.home.bearings.is_empty() {
+            return Ok(Decision::Fail(format!(
+                "place {} has no stable feature in the homing band",
+                self.place
+            )));
         }
+        let stable = self
+            .model
+            .stable(input.features)
+            .map_err(|e| MapProblem::NoStability(e.to_string()))?;
+        let bearings: Vec<_> = stable.iter().map(|f| f.bearing).collect();
+        let current = Snapshot::new(
+            self.band.select(&bearings, |b| b).copied().collect(),
+            input.heading,
+        );
+        if let (Some(limit), Ok(v)) = (self.arrive_below, home_vector(&current, &self.home)) {
+            if v.magnitude() < limit {
+                return Ok(Decision::Arrived(ArrivedBy::HomeVector));
+            }
+        }
+        Ok(controlled(
+            self.controller.step(&current, &self.home, input.rng),
+            verified,
+            HomingSignal::AlvStable,
+        ))
     }
 }
 
@@ -263,14 +337,43 @@ pub(super) struct Leg<'a> {
     pub arrival: AtPlace,
     /// Empty projections allowed in a row.
     pub max_empty_in_row: u32,
+    /// For the stable ALV: the map's model and the place's snapshot.
+    pub stable: Option<StableLeg>,
 }
 
-/// The step source of `signal` for `leg`.
-pub(super) fn for_leg(signal: HomingSignal, leg: Leg<'_>) -> Box<dyn StepSource> {
+/// What the stable ALV homes with on one leg.
+pub(super) struct StableLeg {
+    /// The map's stability model.
+    pub model: StabilityModel,
+    /// The place's stable features in the band, with its compass heading.
+    pub home: Snapshot,
+    /// Arrived when the home vector is shorter than this: its length per
+    /// metre near the place times the arrival radius (`None`: the place has
+    /// no neighbour to measure it by; the parallax rule alone).
+    pub arrive_below: Option<f64>,
+}
+
+/// The step source of `signal` for `leg`; an error for the stable ALV on
+/// a leg without the map's stability model.
+pub(super) fn for_leg(signal: HomingSignal, leg: Leg<'_>) -> Result<Box<dyn StepSource>, NavError> {
     let home_heading = leg.home.heading;
     let alv = AlvStep::new(leg.home, leg.place, leg.max_empty_in_row);
-    match signal {
+    Ok(match signal {
         HomingSignal::Alv => Box::new(alv),
+        HomingSignal::AlvStable => {
+            let stable = leg.stable.ok_or_else(|| {
+                MapProblem::NoStability("the leg was given no stability model".into())
+            })?;
+            Box::new(StableAlvStep {
+                model: stable.model,
+                band: leg.band,
+                home: stable.home,
+                arrive_below: stable.arrive_below,
+                place: leg.place.to_string(),
+                arrival: leg.arrival,
+                controller: HomingController::new(leg.max_empty_in_row),
+            })
+        }
         HomingSignal::AlvMatched | HomingSignal::Scale => Box::new(SharedLandmarkStep {
             band: leg.band,
             landmarks: leg.landmarks,
@@ -280,5 +383,5 @@ pub(super) fn for_leg(signal: HomingSignal, leg: Leg<'_>) -> Box<dyn StepSource>
             controller: HomingController::new(leg.max_empty_in_row),
         }),
         HomingSignal::Essential => Box::new(EssentialStep::new(leg.arrival, alv)),
-    }
+    })
 }
