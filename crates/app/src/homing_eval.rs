@@ -30,13 +30,14 @@
 use cataglyph_core::angle::wrap_pi;
 use cataglyph_core::dataset::Dataset;
 use cataglyph_core::stability::{StabilityError, StabilityModel};
-use cataglyph_core::{Feature, PlaceId, Signature};
+use cataglyph_core::{Feature, PlaceId, Pose2, Signature};
 use cataglyph_features::homing::{evaluate_directions, BandAlvs, HomingEvaluation};
 use cataglyph_homing::{ElevationBand, HomingSignal};
 use cataglyph_localize::{
     stability_marks, LandmarkPair, LandmarkSource, LocalizeError, PlaceEvidence, PlaceRecognizer,
     RecognizerConfig,
 };
+use cataglyph_map::EdgeRule;
 use cataglyph_nav::places::{in_band, matched_vector, scale_vector};
 
 /// One row of the table: a signal's figures in one band.
@@ -215,39 +216,36 @@ pub fn stable_sets(
         Some(d) => features.iter().map(|f| d.distinct(f)).collect(),
         None => features.to_vec(),
     };
-    let position = |i: usize| {
-        let p = &dataset.entries[i].pose;
-        (p.x, p.y)
-    };
-    let n = dataset.entries.len();
-    let distance = |i: usize, j: usize| {
-        let (a, b) = (position(i), position(j));
-        (a.0 - b.0).hypot(a.1 - b.1)
-    };
-    let mut nearest: Vec<f64> = (0..n)
-        .filter_map(|i| {
-            (0..n)
-                .filter(|&j| j != i)
-                .map(|j| distance(i, j))
+    let posed: Vec<(PlaceId, Pose2)> = dataset
+        .entries
+        .iter()
+        .enumerate()
+        .map(|(i, e)| (PlaceId(i as u32), e.pose))
+        .collect();
+    let mut nearest: Vec<f64> = posed
+        .iter()
+        .filter_map(|(i, a)| {
+            posed
+                .iter()
+                .filter(|(j, _)| j != i)
+                .map(|(_, b)| a.distance_to(b))
                 .filter(|d| *d > 0.0)
                 .min_by(f64::total_cmp)
         })
         .collect();
     nearest.sort_by(f64::total_cmp);
     let within = nearest.get(nearest.len() / 2).copied().unwrap_or(0.0) * NEIGHBOUR_SPACINGS;
+    let edges: Vec<(PlaceId, PlaceId)> = EdgeRule::Radius(within)
+        .edges(&posed)
+        .iter()
+        .map(|e| (e.a, e.b))
+        .collect();
     let places: Vec<(PlaceId, &[Feature])> = features
         .iter()
         .enumerate()
         .map(|(i, f)| (PlaceId(i as u32), f.as_slice()))
         .collect();
-    let neighbours = |id: PlaceId| -> Vec<PlaceId> {
-        let i = id.0 as usize;
-        (0..n)
-            .filter(|&j| j != i && distance(i, j) > 0.0 && distance(i, j) <= within)
-            .map(|j| PlaceId(j as u32))
-            .collect()
-    };
-    let marks = stability_marks(recognizer, &places, neighbours, 1)?;
+    let marks = stability_marks(recognizer, &places, &edges, 1)?;
     let model = StabilityModel::fit(
         features
             .iter()

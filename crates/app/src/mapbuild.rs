@@ -543,17 +543,8 @@ fn mark_stability(
         .iter()
         .map(|s| (s.id, s.features.as_slice()))
         .collect();
-    let neighbours = |id: PlaceId| -> Vec<PlaceId> {
-        edges
-            .iter()
-            .filter_map(|e| match (e.a == id, e.b == id) {
-                (true, _) => Some(e.b),
-                (_, true) => Some(e.a),
-                _ => None,
-            })
-            .collect()
-    };
-    let marks = stability_marks(recognizer, &places, neighbours, 1)?;
+    let pairs: Vec<(PlaceId, PlaceId)> = edges.iter().map(|e| (e.a, e.b)).collect();
+    let marks = stability_marks(recognizer, &places, &pairs, 1)?;
     for (s, m) in signatures.iter().zip(&marks) {
         writer.set_stability(s.id, m)?;
     }

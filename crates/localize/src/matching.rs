@@ -58,10 +58,22 @@ impl DescriptorSet {
     pub fn from_features(
         features: &[Feature],
     ) -> Result<Option<(Self, Vec<usize>)>, LocalizeError> {
-        let described: Vec<(usize, &[f32])> = features
-            .iter()
-            .enumerate()
-            .filter_map(|(i, f)| f.descriptor.as_ref().map(|d| (i, d.0.as_slice())))
+        Self::from_features_at(features, 0..features.len())
+    }
+
+    /// [`Self::from_features`] among the features at `indices` only, in
+    /// that order (an index past the end is skipped); the indices returned
+    /// are into `features`.
+    pub fn from_features_at(
+        features: &[Feature],
+        indices: impl IntoIterator<Item = usize>,
+    ) -> Result<Option<(Self, Vec<usize>)>, LocalizeError> {
+        let described: Vec<(usize, &[f32])> = indices
+            .into_iter()
+            .filter_map(|i| {
+                let d = features.get(i)?.descriptor.as_ref()?;
+                Some((i, d.0.as_slice()))
+            })
             .collect();
         let Some(&(_, first)) = described.first() else {
             return Ok(None);

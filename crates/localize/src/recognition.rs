@@ -267,9 +267,7 @@ impl std::str::FromStr for LandmarkSource {
 }
 
 /// A signature's descriptors with the unit bearing and the angular size of
-/// each one's feature.
-/// Descriptors, unit bearings and angular sizes of the described features,
-/// and each one's index in the features given.
+/// each one's feature, and that feature's index in the features given.
 type Described = (DescriptorSet, Vec<Vector3<f64>>, Vec<f64>, Vec<usize>);
 
 /// The matches of a query with `place` as landmark pairs.
@@ -307,16 +305,16 @@ fn described(
         Some(d) => d.kept(features, |f| f),
         None => (0..features.len()).collect(),
     };
-    let distinct: Vec<Feature> = kept.iter().map(|&i| features[i].clone()).collect();
-    Ok(DescriptorSet::from_features(&distinct)?.map(|(set, idx)| {
-        let bearings = idx
-            .iter()
-            .map(|&i| distinct[i].bearing.to_unit_vector())
-            .collect();
-        let scales = idx.iter().map(|&i| distinct[i].scale).collect();
-        let origin = idx.iter().map(|&i| kept[i]).collect();
-        (set, bearings, scales, origin)
-    }))
+    Ok(
+        DescriptorSet::from_features_at(features, kept)?.map(|(set, idx)| {
+            let bearings = idx
+                .iter()
+                .map(|&i| features[i].bearing.to_unit_vector())
+                .collect();
+            let scales = idx.iter().map(|&i| features[i].scale).collect();
+            (set, bearings, scales, idx)
+        }),
+    )
 }
 
 impl PlaceRecognizer {

@@ -173,35 +173,26 @@ fn features_seen_again_from_a_neighbour_are_stable_and_strangers_are_not() {
     );
 
     // Marks over the grid's four-neighbours.
-    let neighbours = |id: PlaceId| -> Vec<PlaceId> {
-        let (x, y) = (id.0 as usize % GRID, id.0 as usize / GRID);
-        let mut out = Vec::new();
-        if x > 0 {
-            out.push(id.0 - 1);
-        }
-        if x + 1 < GRID {
-            out.push(id.0 + 1);
-        }
-        if y > 0 {
-            out.push(id.0 - GRID as u32);
-        }
-        if y + 1 < GRID {
-            out.push(id.0 + GRID as u32);
-        }
-        out.into_iter().map(PlaceId).collect()
-    };
+    let g = GRID as u32;
+    let edges: Vec<(PlaceId, PlaceId)> = (0..g * g)
+        .flat_map(|i| {
+            let east = (i % g + 1 < g).then(|| (PlaceId(i), PlaceId(i + 1)));
+            let north = (i / g + 1 < g).then(|| (PlaceId(i), PlaceId(i + g)));
+            east.into_iter().chain(north)
+        })
+        .collect();
     let list: Vec<(PlaceId, &[Feature])> = places
         .iter()
         .map(|p| (p.id, p.features.as_slice()))
         .collect();
-    let marks = stability_marks(&r, &list, neighbours, 1).unwrap();
+    let marks = stability_marks(&r, &list, &edges, 1).unwrap();
     let six = &marks[6];
     assert_eq!(six.len(), n + 100);
     assert!(six[n..].iter().all(|&m| !m), "a stranger was marked stable");
     let stable = six[..n].iter().filter(|&&m| m).count();
     assert!(stable * 2 > n, "{stable} of {n} landmarks stable");
     // Seen again by two neighbours: fewer.
-    let twice = stability_marks(&r, &list, neighbours, 2).unwrap();
+    let twice = stability_marks(&r, &list, &edges, 2).unwrap();
     let stable_twice = twice[6].iter().filter(|&&m| m).count();
     assert!(stable_twice <= stable && stable_twice > 0, "{stable_twice}");
 }

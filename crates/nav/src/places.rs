@@ -75,11 +75,10 @@ impl NavMap {
     /// homing aligns the snapshots by it.
     pub fn new(map: &Map, config: RecognizerConfig) -> Result<Self, NavError> {
         let rebuild = "rebuild it with `cataglyph map build` (maps built before stability marks, or without edges, have none)";
-        let stability = match map.stability_model() {
+        let mut stability = match map.stability_model() {
             None => Err(format!("the map has no stability model; {rebuild}")),
             Some(m) => m.validate().map(|()| m.clone()).map_err(|e| e.to_string()),
         };
-        let mut stability = stability;
         let mut places = Vec::with_capacity(map.places().len());
         for p in map.places() {
             let compass = p.compass.ok_or_else(|| MapProblem::NoCompass {

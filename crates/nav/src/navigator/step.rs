@@ -310,13 +310,15 @@ impl StepSource for StableAlvStep {
             self.band.select(&bearings, |b| b).copied().collect(),
             input.heading,
         );
-        if let (Some(limit), Ok(v)) = (self.arrive_below, home_vector(&current, &self.home)) {
+        // The home is not empty: no vector means an empty projection.
+        let vector = home_vector(&current, &self.home).ok();
+        if let (Some(limit), Some(v)) = (self.arrive_below, &vector) {
             if v.magnitude() < limit {
                 return Ok(Decision::Arrived(ArrivedBy::HomeVector));
             }
         }
         Ok(controlled(
-            self.controller.step(&current, &self.home, input.rng),
+            self.controller.step_from(vector, input.rng),
             verified,
             HomingSignal::AlvStable,
         ))
