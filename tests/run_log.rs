@@ -351,18 +351,26 @@ fn a_live_client_receives_the_poses_of_a_running_navigation() {
     let mut child = make_run(&["--live", "127.0.0.1:0"], Stdio::piped());
     let stderr = child.stderr.take().unwrap();
     let (tx, rx) = std::sync::mpsc::channel();
-    std::thread::spawn(move || {
-        for line in BufReader::new(stderr).lines().map_while(Result::ok) {
-            if let Some(addr) = line.strip_prefix("foxglove: serving the run on ") {
-                let _ = tx.send(addr.to_string());
+    // The run's stderr, kept for the failure message.
+    let said = Arc::new(Mutex::new(String::new()));
+    let reader = {
+        let said = Arc::clone(&said);
+        std::thread::spawn(move || {
+            for line in BufReader::new(stderr).lines().map_while(Result::ok) {
+                if let Some(addr) = line.strip_prefix("foxglove: serving the run on ") {
+                    let _ = tx.send(addr.to_string());
+                }
+                let mut said = said.lock().unwrap();
+                said.push_str(&line);
+                said.push('\n');
             }
-        }
-    });
+        })
+    };
     let url = rx
         .recv_timeout(Duration::from_secs(120))
         .expect("the live server's address on stderr");
     let rt = tokio::runtime::Runtime::new().unwrap();
-    let poses = rt.block_on(async move {
+    let (poses, end, subscribed) = rt.block_on(async move {
         let mut request = url.into_client_request().unwrap();
         request.headers_mut().insert(
             "Sec-WebSocket-Protocol",
@@ -372,14 +380,24 @@ fn a_live_client_receives_the_poses_of_a_running_navigation() {
         let mut subscribed = false;
         let mut poses: Vec<(f64, f64)> = Vec::new();
         let deadline = tokio::time::Instant::now() + Duration::from_secs(600);
+        let mut end = String::from("no status");
         while poses.len() < 8 {
             let frame = tokio::time::timeout_at(deadline, ws.next())
                 .await
                 .expect("poses in time");
-            let Some(Ok(frame)) = frame else { break };
+            let frame = match frame {
+                Some(Ok(frame)) => frame,
+                other => {
+                    end = format!("the connection ended: {other:?}");
+                    break;
+                }
+            };
             match frame {
                 WsMessage::Text(text) => {
                     let v: serde_json::Value = serde_json::from_str(&text).unwrap();
+                    if v["op"] == "status" {
+                        end = format!("{end}; status {}", v["message"]);
+                    }
                     if v["op"] == "advertise" && !subscribed {
                         if let Some(c) = v["channels"]
                             .as_array()
@@ -407,14 +425,21 @@ fn a_live_client_receives_the_poses_of_a_running_navigation() {
                     let p = &v["pose"]["position"];
                     poses.push((p["x"].as_f64().unwrap(), p["y"].as_f64().unwrap()));
                 }
+                WsMessage::Close(close) => end = format!("closed by the server: {close:?}"),
                 _ => {}
             }
         }
-        poses
+        (poses, end, subscribed)
     });
     let _ = child.kill();
-    child.wait().unwrap();
-    assert!(poses.len() >= 8, "{} poses", poses.len());
+    let status = child.wait().unwrap();
+    reader.join().unwrap();
+    assert!(
+        poses.len() >= 8,
+        "{} poses ({end}; subscribed: {subscribed}; the run {status}, its stderr:\n{})",
+        poses.len(),
+        said.lock().unwrap()
+    );
     // The robot moved while the client watched.
     let (a, b) = (poses[0], *poses.last().unwrap());
     assert!((a.0 - b.0).hypot(a.1 - b.1) > 0.05, "{poses:?}");

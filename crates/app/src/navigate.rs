@@ -503,7 +503,7 @@ impl Session {
             trajectory: robot.trajectory(),
             truth: Some(robot.truth()),
             world: Some(world),
-            log: logging.map(Logging::finish).transpose()?,
+            log: Logging::finish_if_any(logging).await?,
         })
     }
 
@@ -579,7 +579,7 @@ impl Session {
             trajectory,
             truth: Some(end),
             world: Some(world),
-            log: logging.map(Logging::finish).transpose()?,
+            log: Logging::finish_if_any(logging).await?,
         })
     }
 
@@ -620,7 +620,7 @@ impl Session {
             trajectory,
             truth: None,
             world: None,
-            log: logging.map(Logging::finish).transpose()?,
+            log: Logging::finish_if_any(logging).await?,
         })
     }
 

@@ -354,7 +354,7 @@ pub async fn record(
         }
         RobotSpec::P2os { device } => record_robot(job, device, keys, observer, log).await,
     };
-    let log = logging.map(Logging::finish).transpose()?;
+    let log = Logging::finish_if_any(logging).await?;
     Ok(Recorded { log, ..recorded? })
 }
 

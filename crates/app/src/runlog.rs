@@ -298,6 +298,14 @@ impl Logging {
         }))
     }
 
+    /// [`finish`](Self::finish)es the log of a run, when it has one.
+    pub async fn finish_if_any(logging: Option<Self>) -> Result<Option<LogReport>> {
+        match logging {
+            Some(logging) => logging.finish().await.map(Some),
+            None => Ok(None),
+        }
+    }
+
     /// The live server, when one runs.
     pub fn live(&self) -> Option<&LiveServer> {
         self.live.as_ref()
@@ -315,17 +323,22 @@ impl Logging {
         RunLog::new(self.recorder.clone(), None, probes)
     }
 
-    /// Writes what is left, ends the file (its summary) and stops the live
-    /// server. Every watcher must be gone (the run over).
-    pub fn finish(self) -> Result<LogReport> {
+    /// Writes what is left, ends the file (its summary) and shuts the live
+    /// server down: its viewers are sent what was published (within about a
+    /// second each) before their connections close. Every watcher must be
+    /// gone (the run over).
+    pub async fn finish(self) -> Result<LogReport> {
         let recorder = Arc::try_unwrap(self.recorder)
             .map_err(|_| anyhow::anyhow!("the run's log is still being written to"))?;
         let stats = recorder.finish().context("writing the run's log")?;
-        let live = self.live.map(|l| {
-            let report = (l.local_addr().to_string(), l.sent(), l.dropped());
-            l.close();
-            report
-        });
+        let live = match self.live {
+            Some(l) => {
+                let (addr, handle) = (l.local_addr().to_string(), l.clone());
+                l.shutdown().await;
+                Some((addr, handle.sent(), handle.dropped()))
+            }
+            None => None,
+        };
         Ok(LogReport {
             file: self.file,
             messages: stats.messages,

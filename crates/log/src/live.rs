@@ -70,7 +70,8 @@ const MAX_CHANNEL_ALIASES: usize = 1024;
 /// How long a client has to finish its WebSocket handshake.
 const HANDSHAKE_TIMEOUT: Duration = Duration::from_secs(10);
 
-/// How long a closing connection is given to send its close frame.
+/// How long a closing connection is given to send what was queued for it
+/// and its close frame.
 const CLOSE_TIMEOUT: Duration = Duration::from_secs(1);
 
 /// The largest message a client may send (its ops are small JSON).
@@ -202,14 +203,16 @@ impl LiveServer {
     }
 
     /// Stops accepting connections and closes every client (without waiting
-    /// for them to go). Publishing afterwards does nothing. Needs no runtime.
+    /// for them to go): each is still sent what was published before, within
+    /// about a second, then its close frame. Publishing afterwards does
+    /// nothing. Needs no runtime.
     pub fn close(&self) {
         self.handle.shared.close();
     }
 
     /// [`close`](Self::close)s the server and waits until its listener is
     /// closed and its clients are gone (each is given about a second to take
-    /// its close frame).
+    /// what was published before and its close frame).
     pub async fn shutdown(self) {
         self.handle.shared.close();
         let task = lock(&self.handle.shared.accept_task).take();
@@ -410,6 +413,23 @@ struct ClientQueue {
 enum Next {
     Control(String),
     Data(Outgoing),
+}
+
+impl Next {
+    /// The WebSocket frame, and whether it is a message's data.
+    fn frame(self) -> (WsMessage, bool) {
+        match self {
+            Next::Control(text) => (WsMessage::text(text), false),
+            Next::Data(message) => (
+                WsMessage::binary(encode_message_data(
+                    message.subscription,
+                    message.time,
+                    &message.data,
+                )),
+                true,
+            ),
+        }
+    }
 }
 
 impl Client {
@@ -774,13 +794,27 @@ async fn read_loop(shared: &Shared, client: &Client, mut source: WsSource) {
 }
 
 /// Sends a client what is queued for it until it goes or is stopped, then
-/// stops it (so that its reader ends too).
+/// stops it (so that its reader ends too). Stopped, it still sends what was
+/// queued before (a viewer sees the end of the run), then its close frame,
+/// within [`CLOSE_TIMEOUT`].
 async fn write_loop(shared: Arc<Shared>, client: Arc<Client>, mut sink: WsSink) {
     let mut stop = client.stop.subscribe();
     let ended = write_frames(&shared, &client, &mut sink, &mut stop).await;
     client.stop();
     if ended == Ended::Stopped {
-        let _ = tokio::time::timeout(CLOSE_TIMEOUT, sink.close()).await;
+        let _ = tokio::time::timeout(CLOSE_TIMEOUT, async {
+            while let Some(next) = client.pop() {
+                let (frame, is_data) = next.frame();
+                if sink.feed(frame).await.is_err() {
+                    return;
+                }
+                if is_data {
+                    shared.sent.fetch_add(1, Ordering::Relaxed);
+                }
+            }
+            let _ = sink.close().await;
+        })
+        .await;
     }
 }
 
@@ -815,17 +849,7 @@ async fn write_frames(
             }
             continue;
         };
-        let (frame, is_data) = match next {
-            Next::Control(text) => (WsMessage::text(text), false),
-            Next::Data(message) => (
-                WsMessage::binary(encode_message_data(
-                    message.subscription,
-                    message.time,
-                    &message.data,
-                )),
-                true,
-            ),
-        };
+        let (frame, is_data) = next.frame();
         // `feed` waits while the socket takes nothing (a client that does
         // not read): meanwhile its queue drops its oldest messages.
         let fed = tokio::select! {

@@ -506,3 +506,41 @@ async fn shutdown_closes_clients_and_stops_listening() {
         "no longer listening"
     );
 }
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn what_was_published_before_a_shutdown_still_reaches_a_subscriber() {
+    let server = server(256).await;
+    let channel = Channel::new("/pose", POSE);
+    server.publish(&message(&channel, 0, r#"{"x":0}"#.into()));
+    let mut ws = connect(&server).await;
+    let channels = handshake(&mut ws).await;
+    let (_, id, _) = channels.iter().find(|(t, _, _)| t == "/pose").unwrap();
+    send(
+        &mut ws,
+        json!({"op": "subscribe", "subscriptions": [{"id": 7, "channelId": id}]}),
+    )
+    .await;
+    until("the subscription", || server.subscriptions() == 1).await;
+    // Published, then the server shut down at once: the client reads
+    // nothing until it is over.
+    for i in 1..=100 {
+        server.publish(&message(&channel, i, format!(r#"{{"x":{i}}}"#)));
+    }
+    server.shutdown().await;
+    for i in 1..=100 {
+        let (subscription, time, payload) = next_data(&mut ws).await;
+        assert_eq!((subscription, time), (7, i));
+        assert_eq!(payload, format!(r#"{{"x":{i}}}"#).into_bytes());
+    }
+    // Then the close frame.
+    loop {
+        match tokio::time::timeout(GUARD, ws.next())
+            .await
+            .expect("closed in time")
+        {
+            Some(Ok(WsMessage::Close(_))) | None => break,
+            Some(Ok(WsMessage::Ping(_) | WsMessage::Pong(_))) => {}
+            other => panic!("after the messages, the close: {other:?}"),
+        }
+    }
+}
