@@ -5,7 +5,7 @@ use std::path::{Path, PathBuf};
 use anyhow::{Context, Result};
 use cataglyph_core::dataset::INFO_FILE;
 use cataglyph_core::geometry::ImageGeometry;
-use cataglyph_features::{draw_regions, load_gray, DetectorKind, Extractor, Gray};
+use cataglyph_features::{draw_regions, load_gray, DetectorKind, Extractor, Gray, Photometric};
 use clap::Args;
 
 /// The features of one image.
@@ -24,6 +24,10 @@ pub struct FeaturesArgs {
     /// mser or dog.
     #[arg(long, default_value = "mser")]
     detector: DetectorKind,
+    /// The grey levels the detector sees: linear (the paper's) or log (see
+    /// `map build --photometric`).
+    #[arg(long, default_value = "linear")]
+    photometric: Photometric,
     /// Print JSON instead of a summary.
     #[arg(long)]
     json: bool,
@@ -83,6 +87,7 @@ pub fn run(args: FeaturesArgs) -> Result<()> {
     let (geometry, from) = geometry_for(&args, &img)?;
     let ex = Extractor {
         descriptors: args.descriptors,
+        photometric: args.photometric,
         ..Extractor::new(args.detector)
     };
     let located = ex.located(&img, &geometry)?;

@@ -6,7 +6,7 @@ use std::path::PathBuf;
 
 use anyhow::{Context, Result};
 use cataglyph_app::mapbuild::{build_map, BuildOptions, Edges, Unreachable};
-use cataglyph_features::{DetectorKind, RegionOrientation};
+use cataglyph_features::{DetectorKind, Photometric, RegionOrientation};
 use cataglyph_map::export::{write_json, MapSummary};
 use cataglyph_map::Map;
 use clap::{Args, Subcommand};
@@ -88,6 +88,12 @@ pub struct BuildArgs {
     /// or upright (as in the image; the two agree for panoramas).
     #[arg(long, default_value = "radial")]
     orientation: RegionOrientation,
+    /// The grey levels the detector and the descriptors see: linear (the
+    /// paper's) or log (a light that dims or brightens a surface by a factor
+    /// becomes an offset, which MSER and SIFT do not see). Stored with the
+    /// map: its live panoramas are mapped the same way.
+    #[arg(long, default_value = "linear")]
+    photometric: Photometric,
     /// Worker threads for the feature extraction (default: all cores).
     #[arg(long)]
     threads: Option<usize>,
@@ -152,6 +158,7 @@ fn build(args: &BuildArgs) -> Result<()> {
         max_features: args.max_features,
         keep_duplicates: args.keep_duplicates,
         orientation: args.orientation,
+        photometric: args.photometric,
         threads: args.threads,
         unreachable: match (args.strict, args.skip_unreachable) {
             (true, _) => Unreachable::Refuse,

@@ -260,6 +260,33 @@ fn build_makes_a_map_of_a_rendered_grid() {
     assert_eq!(v["features"], 9 * 40);
     assert!(v["vocabulary_words"].as_u64().unwrap() <= 100);
     assert!(v["edges"].as_u64().unwrap() >= 9);
+    let extractor = |v: &serde_json::Value| v["provenance"]["parameters"]["extractor"].clone();
+    let plain: serde_json::Value = serde_json::from_slice(
+        &cataglyph(&["map", "info", map.to_str().unwrap(), "--json"]).stdout,
+    )
+    .unwrap();
+    assert!(extractor(&plain).get("photometric").is_none(), "{plain}");
+
+    // Log grey levels: stored with the extractor, and a panorama of the
+    // grid localised with them at its own place.
+    let log = dir.join("log.sqlite");
+    ok(&build(&log, &["--photometric", "log"]));
+    let v: serde_json::Value = serde_json::from_slice(
+        &cataglyph(&["map", "info", log.to_str().unwrap(), "--json"]).stdout,
+    )
+    .unwrap();
+    assert_eq!(extractor(&v)["photometric"], "log", "{v}");
+    let found = cataglyph(&[
+        "localize",
+        "--map",
+        log.to_str().unwrap(),
+        "--panorama",
+        grid.join("1_1.png").to_str().unwrap(),
+        "--json",
+    ]);
+    ok(&found);
+    let found: serde_json::Value = serde_json::from_slice(&found.stdout).unwrap();
+    assert_eq!(found["hypotheses"][0]["name"], "1_1", "{found}");
 
     // Bad input: one line each, and no map left behind.
     let no_poses = dir.join("no-poses");
@@ -296,6 +323,19 @@ fn build_makes_a_map_of_a_rendered_grid() {
         (
             vec!["map", "build", "--dataset", g, "--out", m],
             "already exists",
+        ),
+        (
+            vec![
+                "map",
+                "build",
+                "--dataset",
+                g,
+                "--out",
+                f,
+                "--photometric",
+                "gamma",
+            ],
+            "expected linear or log",
         ),
         (
             vec![

@@ -26,7 +26,9 @@ use cataglyph_core::dataset::{
 };
 use cataglyph_core::stability::StabilityModel;
 use cataglyph_core::{Feature, PlaceId, Pose2, Signature, Strip, StripSampler, StripSpec};
-use cataglyph_features::{load_gray, DetectorKind, Extractor, RegionOrientation, Selection};
+use cataglyph_features::{
+    load_gray, DetectorKind, Extractor, Photometric, RegionOrientation, Selection,
+};
 use cataglyph_localize::vocabulary::{VocabularyConfig, FORMAT};
 use cataglyph_localize::{stability_marks, Duplicates, PlaceRecognizer, RecognizerConfig};
 use cataglyph_map::{
@@ -54,6 +56,9 @@ pub struct BuildOptions {
     pub keep_duplicates: bool,
     /// How MSER regions are turned for their descriptors.
     pub orientation: RegionOrientation,
+    /// The grey levels the detector sees (stored with the map's extractor,
+    /// so that its live panoramas are mapped the same way).
+    pub photometric: Photometric,
     /// Worker threads for the feature extraction (`None`: all cores).
     pub threads: Option<usize>,
     /// What to do with a place of a rendered data set where the robot
@@ -74,7 +79,7 @@ pub enum Unreachable {
 
 impl Default for BuildOptions {
     /// MSER, grid edges, 1000 words, every feature but duplicates, radial
-    /// orientation, all cores: `map build`'s defaults.
+    /// orientation, linear grey levels, all cores: `map build`'s defaults.
     fn default() -> Self {
         Self {
             detector: DetectorKind::Mser,
@@ -83,6 +88,7 @@ impl Default for BuildOptions {
             max_features: None,
             keep_duplicates: false,
             orientation: RegionOrientation::Radial,
+            photometric: Photometric::Linear,
             threads: None,
             unreachable: Unreachable::Warn,
         }
@@ -375,6 +381,7 @@ pub fn build_map(
     }
     let extractor = Extractor {
         orientation: options.orientation,
+        photometric: options.photometric,
         selection: Selection {
             duplicates: dedup(options),
             max_features: options.max_features,

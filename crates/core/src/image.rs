@@ -62,6 +62,15 @@ impl Gray {
         })
     }
 
+    /// The image with every level `v` replaced by `table[v]`.
+    pub fn mapped(&self, table: &[u8; 256]) -> Self {
+        Self {
+            width: self.width,
+            height: self.height,
+            data: self.data.iter().map(|&v| table[usize::from(v)]).collect(),
+        }
+    }
+
     /// An image of one grey level.
     pub fn filled(width: u32, height: u32, value: u8) -> Result<Self, ImageError> {
         Self::new(width, height, vec![value; width as usize * height as usize])

@@ -26,6 +26,11 @@ pub struct Extractor {
     /// before there was a choice): upright, as those maps were built.
     #[serde(default = "RegionOrientation::upright")]
     pub orientation: RegionOrientation,
+    /// The grey levels the detector and the descriptors see. Missing in a
+    /// stored extractor (a map built before there was a choice, or with
+    /// linear levels, which are not written): linear.
+    #[serde(default, skip_serializing_if = "Photometric::is_linear")]
+    pub photometric: Photometric,
     /// Which of the detected features to keep (by default all). Not part of
     /// a stored extractor: a map records its selection beside it (the
     /// duplicates rule and the feature limit of its provenance).
@@ -48,6 +53,79 @@ pub enum RegionOrientation {
     /// direction turns along, so the descriptor stays the same.
     #[default]
     Radial,
+}
+
+/// How the grey levels of an image are mapped before detection and
+/// description.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Photometric {
+    /// As they are: the paper's detectors on the camera's grey levels.
+    #[default]
+    Linear,
+    /// Logarithmic: `v -> 255 ln(1 + v / c) / ln(1 + 255 / c)`, with `c` =
+    /// [`Photometric::LOG_OFFSET`]. A light that multiplies the grey of a
+    /// surface by a factor (dimmer, brighter, or from another side, one
+    /// factor per face) becomes an offset, and an MSER region inside the
+    /// surface, its stability and its gradients (the SIFT descriptor) do not
+    /// change with an offset. Bright levels are compressed, so fewer regions
+    /// pass MSER's stability in bright areas and more in dark ones.
+    Log,
+}
+
+impl Photometric {
+    /// The offset `c` of [`Photometric::Log`], in grey levels: below it the
+    /// map is nearly linear, so that the few levels of the darkest areas
+    /// (and their noise) are not stretched without bound.
+    pub const LOG_OFFSET: f64 = 16.0;
+
+    /// Whether the levels are left as they are.
+    pub fn is_linear(&self) -> bool {
+        *self == Self::Linear
+    }
+
+    /// The level that `v` is mapped to.
+    pub fn level(self, v: u8) -> u8 {
+        match self {
+            Self::Linear => v,
+            Self::Log => {
+                let c = Self::LOG_OFFSET;
+                let y = 255.0 * (f64::from(v) / c).ln_1p() / (255.0 / c).ln_1p();
+                y.round().clamp(0.0, 255.0) as u8
+            }
+        }
+    }
+
+    /// `img` with its levels mapped (borrowed unchanged when linear).
+    pub fn apply<'a>(self, img: &'a Gray) -> std::borrow::Cow<'a, Gray> {
+        if self == Self::Linear {
+            return std::borrow::Cow::Borrowed(img);
+        }
+        let table: [u8; 256] = std::array::from_fn(|v| self.level(v as u8));
+        std::borrow::Cow::Owned(img.mapped(&table))
+    }
+}
+
+impl std::str::FromStr for Photometric {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        match s {
+            "linear" => Ok(Self::Linear),
+            "log" => Ok(Self::Log),
+            other => Err(format!(
+                "unknown photometric mapping '{other}': expected linear or log"
+            )),
+        }
+    }
+}
+
+impl std::fmt::Display for Photometric {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            Self::Linear => "linear",
+            Self::Log => "log",
+        })
+    }
 }
 
 impl RegionOrientation {
@@ -81,6 +159,7 @@ impl Extractor {
             seam_padding: Self::DEFAULT_SEAM_PADDING,
             descriptors: true,
             orientation: RegionOrientation::default(),
+            photometric: Photometric::Linear,
             selection: Selection::default(),
         }
     }
@@ -94,7 +173,7 @@ impl Extractor {
         geometry: &ImageGeometry,
     ) -> Result<Vec<Region>, FeatureError> {
         Ok(self
-            .detect(img, geometry, Output::Regions)?
+            .detect(&self.photometric.apply(img), geometry, Output::Regions)?
             .into_iter()
             .map(|(r, _)| r)
             .collect())
@@ -121,6 +200,7 @@ impl Extractor {
         img: &Gray,
         geometry: &ImageGeometry,
     ) -> Result<Vec<(Region, Feature)>, FeatureError> {
+        let img = &*self.photometric.apply(img);
         let located = self
             .detect(
                 img,

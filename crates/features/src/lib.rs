@@ -25,7 +25,7 @@ mod select;
 pub use cataglyph_core::Gray;
 pub use detect::{Detector, DetectorKind, DogParams, MserParams, Region};
 pub use draw::draw_regions;
-pub use extract::{Extractor, RegionOrientation};
+pub use extract::{Extractor, Photometric, RegionOrientation};
 pub use image::{gray_to_mat, load_gray};
 pub use select::Selection;
 
