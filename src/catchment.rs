@@ -6,11 +6,12 @@ use std::sync::Arc;
 
 use anyhow::{bail, Context, Result};
 use cataglyph_app::catchment::{measure, plot_place, CatchmentOptions};
-use cataglyph_app::navigate::Session;
 use cataglyph_app::world::scene_of;
 use cataglyph_homing::HomingSignal;
 use cataglyph_localize::LandmarkSource;
 use clap::Args;
+
+use crate::navigate::RecognitionArgs;
 use indicatif::{ProgressBar, ProgressStyle};
 
 #[derive(Args)]
@@ -54,10 +55,12 @@ pub struct CatchmentArgs {
     /// The place drawn by --plot.
     #[arg(long)]
     plot_place: Option<String>,
+    #[command(flatten)]
+    recognition: RecognitionArgs,
 }
 
 pub fn run(args: CatchmentArgs) -> Result<()> {
-    let session = Session::open(&args.map)?;
+    let session = args.recognition.open(&args.map)?;
     let (world, dir) = session.sim_world(args.world.as_deref())?;
     let scene = Arc::new(scene_of(&world, dir.as_deref())?);
     let places = match &args.places {

@@ -6,9 +6,10 @@ use std::path::PathBuf;
 
 use anyhow::Result;
 use cataglyph_app::compass_eval::{measure, CompassEvalOptions};
-use cataglyph_app::navigate::Session;
 use cataglyph_robot_api::CompassFaults;
 use clap::Args;
+
+use crate::navigate::RecognitionArgs;
 use indicatif::{ProgressBar, ProgressStyle};
 
 #[derive(Args)]
@@ -36,13 +37,15 @@ pub struct CompassArgs {
     /// Print the rows as a JSON array instead of the table.
     #[arg(long)]
     json: bool,
+    #[command(flatten)]
+    recognition: RecognitionArgs,
 }
 
 pub fn run(args: CompassArgs) -> Result<()> {
     if !(args.compass_noise.is_finite() && (0.0..=90.0).contains(&args.compass_noise)) {
         anyhow::bail!("--compass-noise must be 0 to 90 degrees");
     }
-    let session = Session::open(&args.map)?;
+    let session = args.recognition.open(&args.map)?;
     let (world, dir) = session.sim_world(args.world.as_deref())?;
     let options = CompassEvalOptions {
         queries: args.queries,

@@ -5,7 +5,7 @@ use std::path::PathBuf;
 
 use anyhow::{bail, Context, Result};
 use cataglyph_features::{load_gray, Extractor};
-use cataglyph_localize::{Hypothesis, Localization, RecognizerConfig};
+use cataglyph_localize::{GeometryModel, Hypothesis, Localization, RecognizerConfig};
 use cataglyph_map::Map;
 use cataglyph_nav::places::recognizer;
 use cataglyph_nav::MapCamera;
@@ -44,6 +44,12 @@ pub struct LocalizeArgs {
     /// Show at most this many hypotheses.
     #[arg(long, default_value = "5", value_parser = clap::value_parser!(u32).range(1..))]
     top: u32,
+    /// The two-view model that verifies the matches: `eight-point` (the
+    /// paper's general essential matrix, for a camera that moves anyhow),
+    /// `planar` (a robot on a floor, as `navigate` verifies) or
+    /// `planar-linear`.
+    #[arg(long, default_value_t = RecognizerConfig::default().model)]
+    model: GeometryModel,
 }
 
 /// One hypothesis as printed (degrees).
@@ -56,6 +62,8 @@ struct Row {
     heading_deg: f64,
     /// `None` where the query stands at the place (parallax below a degree).
     direction_deg: Option<f64>,
+    /// The median parallax of the inliers.
+    parallax_deg: f64,
 }
 
 impl Row {
@@ -67,6 +75,7 @@ impl Row {
             probability: h.probability,
             heading_deg: h.heading.to_degrees(),
             direction_deg: (h.parallax >= MIN_PARALLAX).then(|| h.direction.to_degrees()),
+            parallax_deg: h.parallax.to_degrees(),
         }
     }
 }
@@ -94,7 +103,11 @@ pub fn run(args: LocalizeArgs) -> Result<()> {
     let features = extractor
         .features(&img, &geometry)
         .with_context(|| format!("{} (geometry {from})", args.panorama.display()))?;
-    let localization = recognizer(&map, RecognizerConfig::default())
+    let config = RecognizerConfig {
+        model: args.model,
+        ..RecognizerConfig::default()
+    };
+    let localization = recognizer(&map, config)
         .with_context(|| args.map.display().to_string())?
         .localize(&features)?;
     if args.json {
@@ -151,16 +164,16 @@ fn table(
         return s;
     }
     s.push_str(&format!(
-        "{:>5}  {:<16} {:>7} {:>11} {:>11} {:>13}\n",
-        "place", "name", "inliers", "probability", "heading_deg", "direction_deg"
+        "{:>5}  {:<16} {:>7} {:>11} {:>11} {:>13} {:>12}\n",
+        "place", "name", "inliers", "probability", "heading_deg", "direction_deg", "parallax_deg"
     ));
     for r in output(l, args.top).hypotheses {
         let direction = r
             .direction_deg
             .map_or_else(|| "-".to_string(), |d| format!("{d:.1}"));
         s.push_str(&format!(
-            "{:>5}  {:<16} {:>7} {:>11.3} {:>11.1} {:>13}\n",
-            r.place, r.name, r.inliers, r.probability, r.heading_deg, direction
+            "{:>5}  {:<16} {:>7} {:>11.3} {:>11.1} {:>13} {:>12.2}\n",
+            r.place, r.name, r.inliers, r.probability, r.heading_deg, direction, r.parallax_deg
         ));
     }
     s.push_str(if l.ambiguous {

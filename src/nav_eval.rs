@@ -4,9 +4,9 @@
 
 use std::path::PathBuf;
 
+use crate::navigate::RecognitionArgs;
 use anyhow::{bail, Result};
 use cataglyph_app::nav_eval::{NavEvalOptions, Site};
-use cataglyph_app::navigate::Session;
 use cataglyph_nav::{ArrivalRule, HomingSignal, NavConfig, OdometryGate};
 use clap::Args;
 
@@ -28,10 +28,10 @@ pub struct NavEvalArgs {
     /// The homing signal of the legs (see `navigate --help`).
     #[arg(long, default_value = "essential")]
     homing: HomingSignal,
+    #[command(flatten)]
+    recognition: RecognitionArgs,
     /// When the verified geometry says the robot stands at a place:
-    /// `spread` (the median parallax below the threshold, a fifth of the
-    /// landmarks within twice it, and inliers on every textured side of the
-    /// place) or `median` (the median parallax alone, the rule before it; see `navigate --help`).
+    /// `spread` or `median` (see `navigate --help`).
     #[arg(long, default_value = "spread")]
     arrival: ArrivalRule,
     /// Take the images' word for where the robot is: no bound from
@@ -57,7 +57,7 @@ pub fn run(args: NavEvalArgs) -> Result<()> {
     if args.runs == 0 {
         bail!("--runs must be at least 1");
     }
-    let session = Session::open(&args.map)?;
+    let session = args.recognition.open(&args.map)?;
     let site = Site::open(&session, args.world.as_deref())?;
     let options = NavEvalOptions {
         runs: args.runs,

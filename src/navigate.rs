@@ -11,7 +11,7 @@ use cataglyph_app::navigate::{progress_line, Hardware, Job, RobotSpec, Session, 
 use cataglyph_app::runlog::{LogSpec, DEFAULT_LIVE};
 use cataglyph_core::Pose2;
 use cataglyph_homing::ElevationBand;
-use cataglyph_localize::LandmarkSource;
+use cataglyph_localize::{GeometryModel, LandmarkSource, RecognizerConfig};
 use cataglyph_nav::navigator::Observer;
 use cataglyph_nav::{ArrivalRule, HeadingMode, HomingSignal, NavConfig, OdometryGate};
 use cataglyph_robot_api::CompassFaults;
@@ -52,6 +52,8 @@ pub struct NavigateArgs {
     /// descriptor match) or `inliers` (those the verified geometry explains).
     #[arg(long, default_value = "matches")]
     landmarks: LandmarkSource,
+    #[command(flatten)]
+    recognition: RecognitionArgs,
     /// When the verified geometry says the robot stands at a place:
     /// `spread` (the median parallax below the threshold, a fifth of the
     /// landmarks within twice it, and inliers on every textured side of the
@@ -128,6 +130,32 @@ pub struct NavigateArgs {
 }
 
 /// The robot's camera (the robot only), for `navigate` and `map record`.
+/// How a navigation recognises places (`navigate`, `eval navigate`, `eval
+/// catchment`, `eval compass`).
+#[derive(Args)]
+pub struct RecognitionArgs {
+    /// The two-view model that verifies a panorama against a place:
+    /// `planar` (the default: the flat-world motion of a robot on a floor,
+    /// two-point samples; its rotation cannot tilt to take up parallax),
+    /// `eight-point` (the paper's general essential matrix) or
+    /// `planar-linear` (flat-world, three-point linear samples).
+    #[arg(long, default_value_t = Session::recognition().model)]
+    model: GeometryModel,
+}
+
+impl RecognitionArgs {
+    /// Opens `map` for a navigation with these settings.
+    pub fn open(&self, map: &std::path::Path) -> anyhow::Result<Session> {
+        Session::open_with(
+            map,
+            RecognizerConfig {
+                model: self.model,
+                ..Session::recognition()
+            },
+        )
+    }
+}
+
 #[derive(Args)]
 pub struct HardwareArgs {
     /// The pan-tilt unit's serial device, tcp://HOST:PORT, or `aux` when it
@@ -190,7 +218,7 @@ pub fn run(args: NavigateArgs) -> Result<()> {
         max_duration: Duration::from_secs_f64(args.max_seconds),
         ..NavConfig::default()
     };
-    let session = Session::open(&args.map)?;
+    let session = args.recognition.open(&args.map)?;
     let job = Job {
         goal: session.resolve(&args.goal)?,
         config,

@@ -75,6 +75,10 @@ fn catchment_refuses_bad_input() {
 /// The return ratio over every place of `map` of each of `signals`
 /// (comma-separated, in that order), over rings 0.25 to 1.5 m with
 /// `per_ring` starts each.
+///
+/// With the eight-point model: the return ratios of docs/evaluation.md were
+/// measured with it (2026-12-22), before the navigation's default became
+/// the flat-world model.
 fn return_ratios(map: &str, signals: &str, per_ring: &str) -> Vec<f64> {
     let out = cataglyph(&[
         "eval",
@@ -85,6 +89,8 @@ fn return_ratios(map: &str, signals: &str, per_ring: &str) -> Vec<f64> {
         signals,
         "--per-ring",
         per_ring,
+        "--model",
+        "eight-point",
         "--json",
     ]);
     ok(&out);

@@ -76,6 +76,7 @@ fn a_panorama_at_a_place_finds_that_place() {
             "heading_deg",
             "inliers",
             "name",
+            "parallax_deg",
             "place",
             "probability"
         ]
@@ -122,7 +123,9 @@ fn a_panorama_at_a_place_finds_that_place() {
     ok(&o);
     let text = String::from_utf8(o.stdout).unwrap();
     assert!(
-        text.contains("place  name             inliers probability heading_deg direction_deg"),
+        text.contains(
+            "place  name             inliers probability heading_deg direction_deg parallax_deg"
+        ),
         "{text}"
     );
     assert!(text.lines().nth(2).unwrap().contains("1_1"), "{text}");

@@ -15,6 +15,7 @@ use std::sync::Arc;
 use cataglyph_app::nav_eval::{NavEvalOptions, NavEvalRow, Site};
 use cataglyph_app::navigate::{Job, Session, SimNoise};
 use cataglyph_core::{PlaceId, Pose2};
+use cataglyph_localize::{GeometryModel, RecognizerConfig};
 use cataglyph_nav::navigator::HeadingChange;
 use cataglyph_nav::{
     ArrivalRule, HeadingMode, HeadingSource, HomingSignal, LostReason, NavConfig, NavError,
@@ -49,6 +50,19 @@ fn site(path: &std::path::Path) -> Lab {
         world,
         scene,
     }
+}
+
+/// `lab` with its map verified by the eight-point model: the loop as the
+/// measurements of issues 14 and 15 ran it (on 2026-12-22, before the
+/// navigation's default became the flat-world model, `Session::recognition`),
+/// so that their tests go on asserting what they measured.
+fn eight_point(lab: Lab) -> Lab {
+    let recognition = RecognizerConfig {
+        model: GeometryModel::EightPoint,
+        ..Session::recognition()
+    };
+    let session = Session::open_with(lab.session.map.path(), recognition).unwrap();
+    Lab { session, ..lab }
 }
 
 /// The bundled map of the robot lab.
@@ -253,21 +267,21 @@ fn every_signal(lab: &Lab, stable_at_least: usize) {
 #[test]
 #[ignore = "a measurement for docs/evaluation.md (about 15 minutes); make eval-navigation"]
 fn every_signal_in_the_robot_lab() {
-    every_signal(&lab(), 6);
+    every_signal(&eight_point(lab()), 6);
 }
 
 /// The homing signals in the square room (docs/evaluation.md).
 #[test]
 #[ignore = "a measurement for docs/evaluation.md (about 15 minutes); make eval-navigation"]
 fn every_signal_in_the_square_room() {
-    every_signal(&square_room(), 7);
+    every_signal(&eight_point(square_room()), 7);
 }
 
 /// The homing signals in the corridor (docs/evaluation.md).
 #[test]
 #[ignore = "a measurement for docs/evaluation.md (about 15 minutes); make eval-navigation"]
 fn every_signal_in_the_corridor() {
-    every_signal(&corridor(), 0);
+    every_signal(&eight_point(corridor()), 0);
 }
 
 /// A robot with the compass faults `faults`.
@@ -285,7 +299,7 @@ fn faulty(faults: &str) -> SimNoise {
 #[test]
 #[ignore = "a measurement for docs/evaluation.md (about 10 minutes); make eval-navigation"]
 fn without_a_compass_in_the_robot_lab() {
-    let lab = lab();
+    let lab = eight_point(lab());
     let none = faulty("absent");
     let run = |signal: HomingSignal| {
         let config = NavConfig {
@@ -313,7 +327,7 @@ fn without_a_compass_in_the_robot_lab() {
 #[test]
 #[ignore = "a measurement for docs/evaluation.md (about 15 minutes); make eval-navigation"]
 fn with_a_disturbed_compass_in_the_robot_lab() {
-    let lab = lab();
+    let lab = eight_point(lab());
     let field = faulty("field:40");
     let run = |signal: HomingSignal, mode: HeadingMode| {
         let config = NavConfig {
@@ -853,10 +867,10 @@ fn harder_rooms(least: [(&'static str, usize, usize); 4]) -> impl Iterator<Item 
 
 /// Issue 17's items 4 and 5, measured: twenty runs of seed 1 in each of
 /// the rooms of `docs/worlds.md` and their changed variants (the map from
-/// the original) with the loop's defaults (the spread rule, the odometry
-/// gate, no sonar), each at least what docs/evaluation.md reports; the
-/// tiled hall meets the issue's targets (19 and 17 of 20), which the median
-/// rule without the gate (the loop before) misses by far.
+/// the original) with the loop's defaults (the flat-world model, the spread
+/// rule, the odometry gate, no sonar), each at least what docs/evaluation.md
+/// reports; in the tiled hall the median rule without the gate (the loop
+/// before) reaches far fewer.
 #[test]
 #[ignore = "a measurement for docs/evaluation.md (about 35 minutes); make eval-navigation"]
 fn twenty_navigations_in_each_harder_room() {
@@ -866,10 +880,10 @@ fn twenty_navigations_in_each_harder_room() {
         ..NavConfig::default()
     };
     for (lab, least) in harder_rooms([
-        ("plain-room", 18, 8),
-        ("tiled-hall", 19, 17),
-        ("box-yard", 13, 0),
-        ("office", 17, 12),
+        ("plain-room", 20, 14),
+        ("tiled-hall", 20, 14),
+        ("box-yard", 17, 0),
+        ("office", 17, 11),
     ]) {
         let world = lab.world.name.clone();
         let reached = twenty(&lab, NavEvalOptions::default(), "default").reached;
@@ -890,16 +904,17 @@ fn twenty_navigations_in_each_harder_room() {
 
 /// The same rooms with the sonar on: no drive ends against an obstacle, and
 /// the goals are reached at least as often as docs/evaluation.md reports
-/// (the issue's 19 and 17 of 20 are met in the tiled hall and the office,
-/// not yet in the plain room and the box yard).
+/// (the issue's 19 and 17 of 20 are met in the plain room, the tiled hall
+/// and the office; not in the changed plain room, the box yard and the
+/// changed box yard).
 #[test]
 #[ignore = "a measurement for docs/evaluation.md (about 45 minutes); make eval-navigation"]
 fn twenty_navigations_in_each_harder_room_with_the_sonar() {
     for (lab, least) in harder_rooms([
-        ("plain-room", 18, 11),
-        ("tiled-hall", 19, 17),
-        ("box-yard", 18, 0),
-        ("office", 19, 17),
+        ("plain-room", 20, 11),
+        ("tiled-hall", 20, 17),
+        ("box-yard", 17, 2),
+        ("office", 20, 20),
     ]) {
         let options = NavEvalOptions {
             sonar: true,

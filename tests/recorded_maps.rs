@@ -59,8 +59,15 @@ fn record_and_build(robot: RobotSpec, dir: &Path, map: &Path) -> usize {
 /// `n` seeded navigations between recorded places at least 2.5 m apart (where
 /// they truly are), the robot starting within 0.15 m of a place at a random
 /// heading: how many end within 0.3 m of their goal's true position.
+///
+/// With the eight-point model, as docs/robot.md measured it (before the
+/// navigation's default became the flat-world model).
 fn navigate_between_places(map: &Path, robot: RobotSpec, n: usize) -> usize {
-    let session = Session::open(map).unwrap();
+    let recognition = cataglyph_localize::RecognizerConfig {
+        model: cataglyph_localize::GeometryModel::EightPoint,
+        ..Session::recognition()
+    };
+    let session = Session::open_with(map, recognition).unwrap();
     let (world, dir) = session.sim_world(None).unwrap();
     let scene = cataglyph_app::world::scene_of(&world, dir.as_deref()).unwrap();
     let places = session.map.places();

@@ -26,7 +26,7 @@ use anyhow::{bail, Context, Result};
 use cataglyph_core::geometry::ImageGeometry;
 use cataglyph_core::{PlaceId, Pose2, StripSpec};
 use cataglyph_features::Extractor;
-use cataglyph_localize::RecognizerConfig;
+use cataglyph_localize::{GeometryModel, RecognizerConfig};
 use cataglyph_map::Map;
 use cataglyph_nav::navigator::{Claim, HeadingChange, Observer, Recovery, View, Watch};
 use cataglyph_nav::{
@@ -280,11 +280,32 @@ struct Trace<'a> {
 }
 
 impl Session {
-    /// Opens `map`.
+    /// Opens `map`, its places recognised as a navigation recognises them
+    /// ([`Session::recognition`]).
     pub fn open(map: &Path) -> Result<Self> {
+        Self::open_with(map, Self::recognition())
+    }
+
+    /// How a navigation recognises places: the recogniser's defaults with
+    /// the flat-world model ([`GeometryModel::PlanarTwoPoint`]). A robot on
+    /// a floor turns about the vertical and moves in the plane; the general
+    /// essential matrix (the paper's, and the recogniser's default for data
+    /// sets) also lets the rotation tilt, and a tilt takes up the parallax of
+    /// landmarks that lie on one side of the robot, so that a robot 0.2 to
+    /// 0.7 m from a place in a room with few landmarks is taken to stand at
+    /// it (docs/evaluation.md).
+    pub fn recognition() -> RecognizerConfig {
+        RecognizerConfig {
+            model: GeometryModel::PlanarTwoPoint,
+            ..RecognizerConfig::default()
+        }
+    }
+
+    /// Opens `map`, its places recognised with `recognition`.
+    pub fn open_with(map: &Path, recognition: RecognizerConfig) -> Result<Self> {
         let map = Map::open(map)?;
         let camera = MapCamera::of(map.provenance())?;
-        let places = NavMap::new(&map, RecognizerConfig::default())?;
+        let places = NavMap::new(&map, recognition)?;
         Ok(Self {
             map,
             camera,

@@ -38,6 +38,40 @@ pub enum GeometryModel {
     PlanarLinear,
 }
 
+impl GeometryModel {
+    /// Every model, as named on the command line.
+    pub const ALL: [GeometryModel; 3] =
+        [Self::EightPoint, Self::PlanarTwoPoint, Self::PlanarLinear];
+
+    /// The name on the command line.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::EightPoint => "eight-point",
+            Self::PlanarTwoPoint => "planar",
+            Self::PlanarLinear => "planar-linear",
+        }
+    }
+}
+
+impl std::fmt::Display for GeometryModel {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+impl std::str::FromStr for GeometryModel {
+    type Err = String;
+
+    fn from_str(s: &str) -> Result<Self, String> {
+        Self::ALL
+            .into_iter()
+            .find(|m| m.name() == s)
+            .ok_or_else(|| {
+                format!("geometry model '{s}': expected eight-point, planar or planar-linear")
+            })
+    }
+}
+
 /// Settings of the [`PlaceRecognizer`].
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct RecognizerConfig {

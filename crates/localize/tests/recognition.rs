@@ -488,3 +488,13 @@ fn the_inliers_at_a_place_cover_it_and_a_copy_of_one_side_does_not() {
     assert!(h.parallax.to_degrees() < 1.0, "{}", h.parallax.to_degrees());
     assert!(h.coverage.unmatched() >= 3, "{:?}", h.coverage);
 }
+
+#[test]
+fn every_model_is_named_on_the_command_line() {
+    for m in GeometryModel::ALL {
+        assert_eq!(m.to_string().parse::<GeometryModel>(), Ok(m));
+    }
+    assert_eq!("planar".parse(), Ok(GeometryModel::PlanarTwoPoint));
+    let err = "five-point".parse::<GeometryModel>().unwrap_err();
+    assert!(err.contains("eight-point"), "{err}");
+}
