@@ -388,7 +388,7 @@ fn a_live_client_receives_the_poses_of_a_running_navigation() {
             let frame = match frame {
                 Some(Ok(frame)) => frame,
                 other => {
-                    end = format!("the connection ended: {other:?}");
+                    end = format!("{end}; the connection ended: {other:?}");
                     break;
                 }
             };
@@ -425,7 +425,7 @@ fn a_live_client_receives_the_poses_of_a_running_navigation() {
                     let p = &v["pose"]["position"];
                     poses.push((p["x"].as_f64().unwrap(), p["y"].as_f64().unwrap()));
                 }
-                WsMessage::Close(close) => end = format!("closed by the server: {close:?}"),
+                WsMessage::Close(close) => end = format!("{end}; closed by the server: {close:?}"),
                 _ => {}
             }
         }

@@ -318,14 +318,17 @@ impl Shared {
         let id = u32::try_from(state.channels.len() + 1).unwrap_or(u32::MAX);
         let info = channel_json(id, channel);
         let advertise = advertise_json(std::slice::from_ref(&info));
+        state.channels.push((Arc::clone(channel), info));
+        state.by_address.insert(address, id);
+        state.by_value.insert(Arc::clone(channel), id);
+        // Known before it is advertised: a client's subscription (checked
+        // against the count, without the state's lock) may come back before
+        // this thread runs on, and must find the channel.
+        self.channel_count.store(id, Ordering::Release);
         for client in &state.clients {
             client.push_control(advertise.clone());
         }
         tracing::debug!(topic = %channel.topic, id, "new live channel");
-        state.channels.push((Arc::clone(channel), info));
-        state.by_address.insert(address, id);
-        state.by_value.insert(Arc::clone(channel), id);
-        self.channel_count.store(id, Ordering::Release);
         id
     }
 
