@@ -198,48 +198,7 @@ fn eval_homing_every_signal() {
 #[ignore = "a measurement for docs/evaluation.md (about 3 minutes in release); make eval-homing"]
 fn table_4_the_stable_alv_against_the_alv() {
     let dir = temp("table-4");
-    let rooms: [(&str, &[&str]); 3] = [
-        (
-            "square-room",
-            &[
-                "--nx",
-                "5",
-                "--ny",
-                "4",
-                "--spacing",
-                "0.5",
-                "--origin",
-                "1.0,0.95",
-            ],
-        ),
-        (
-            "robot-lab",
-            &[
-                "--nx",
-                "4",
-                "--ny",
-                "9",
-                "--spacing",
-                "1.0",
-                "--origin",
-                "6.25,1.0",
-            ],
-        ),
-        (
-            "corridor",
-            &[
-                "--nx",
-                "2",
-                "--ny",
-                "30",
-                "--spacing",
-                "0.6",
-                "--origin",
-                "0.8,2.0",
-            ],
-        ),
-    ];
-    for (world, grid_args) in rooms {
+    for (world, grid_args) in common::PAPER_ROOMS {
         let grid = dir.join(world);
         let mut args = vec![
             "render",
@@ -249,7 +208,7 @@ fn table_4_the_stable_alv_against_the_alv() {
             "--out",
             grid.to_str().unwrap(),
         ];
-        args.extend_from_slice(grid_args);
+        args.extend_from_slice(&grid_args);
         ok(&cataglyph(&args));
         let o = cataglyph(&[
             "eval",

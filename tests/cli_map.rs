@@ -418,19 +418,9 @@ fn places_where_the_robot_cannot_stand_are_named() {
     let grid = dir.join("grid");
     let g = grid.to_str().unwrap();
     let render = |strict: bool| {
-        let mut args = vec![
-            "render",
-            "grid",
-            "--world",
-            "square-room",
-            "--nx",
-            "5",
-            "--ny",
-            "4",
-            "--spacing",
-            "0.5",
-            "--origin",
-            "1.0,0.95",
+        let mut args = vec!["render", "grid", "--world", "square-room"];
+        args.extend(common::paper_grid("square-room"));
+        args.extend([
             "--width",
             "360",
             "--rows",
@@ -439,7 +429,7 @@ fn places_where_the_robot_cannot_stand_are_named() {
             "1",
             "--out",
             g,
-        ];
+        ]);
         if strict {
             args.push("--strict");
         }

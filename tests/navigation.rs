@@ -84,22 +84,10 @@ fn square_room() -> Lab {
 fn corridor() -> Lab {
     let dir = common::temp("navigation-corridor");
     let grid = dir.join("grid");
-    common::ok(&common::cataglyph(&[
-        "render",
-        "grid",
-        "--world",
-        "corridor",
-        "--nx",
-        "2",
-        "--ny",
-        "30",
-        "--spacing",
-        "0.6",
-        "--origin",
-        "0.8,2.0",
-        "--out",
-        grid.to_str().unwrap(),
-    ]));
+    let mut args = vec!["render", "grid", "--world", "corridor"];
+    args.extend(common::paper_grid("corridor"));
+    args.extend(["--out", grid.to_str().unwrap()]);
+    common::ok(&common::cataglyph(&args));
     let map = dir.join("corridor.sqlite");
     common::ok(&common::map_build(&grid, &map, &["--edges", "grid"]));
     let corridor = site(&map);

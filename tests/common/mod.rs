@@ -5,6 +5,60 @@
 use std::path::PathBuf;
 use std::process::{Command, Output};
 
+/// The paper's rooms and the `render grid` flags of their grids (those of
+/// `scripts/evaluation.sh`; the square room's and the lab's are the bundled
+/// maps' grids).
+pub const PAPER_ROOMS: [(&str, [&str; 8]); 3] = [
+    (
+        "square-room",
+        [
+            "--nx",
+            "5",
+            "--ny",
+            "4",
+            "--spacing",
+            "0.5",
+            "--origin",
+            "1.0,0.95",
+        ],
+    ),
+    (
+        "robot-lab",
+        [
+            "--nx",
+            "4",
+            "--ny",
+            "9",
+            "--spacing",
+            "1.0",
+            "--origin",
+            "6.25,1.0",
+        ],
+    ),
+    (
+        "corridor",
+        [
+            "--nx",
+            "2",
+            "--ny",
+            "30",
+            "--spacing",
+            "0.6",
+            "--origin",
+            "0.8,2.0",
+        ],
+    ),
+];
+
+/// The `render grid` flags of `room`'s grid in [`PAPER_ROOMS`].
+pub fn paper_grid(room: &str) -> [&'static str; 8] {
+    PAPER_ROOMS
+        .iter()
+        .find(|r| r.0 == room)
+        .unwrap_or_else(|| panic!("{room} is not one of the paper's rooms"))
+        .1
+}
+
 /// Issue 17's rooms and the `render grid` flags of their documented grids
 /// (docs/worlds.md, as `scripts/eval-rooms.sh` renders them).
 pub const HARDER_ROOMS: [(&str, [&str; 8]); 4] = [
