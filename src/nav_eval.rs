@@ -4,10 +4,10 @@
 
 use std::path::PathBuf;
 
-use crate::navigate::RecognitionArgs;
+use crate::navigate::{LoopArgs, RecognitionArgs};
 use anyhow::{bail, Result};
 use cataglyph_app::nav_eval::{NavEvalOptions, Site};
-use cataglyph_nav::{ArrivalRule, HomingSignal, NavConfig, OdometryGate};
+use cataglyph_nav::HomingSignal;
 use clap::Args;
 
 #[derive(Args)]
@@ -30,20 +30,8 @@ pub struct NavEvalArgs {
     homing: HomingSignal,
     #[command(flatten)]
     recognition: RecognitionArgs,
-    /// When the verified geometry says the robot stands at a place:
-    /// `spread` or `median` (see `navigate --help`).
-    #[arg(long, default_value = "spread")]
-    arrival: ArrivalRule,
-    /// Take the images' word for where the robot is: no bound from
-    /// odometry on the places that arrival, confirmation and localisation
-    /// may put it at.
-    #[arg(long)]
-    no_odometry_gate: bool,
-    /// With `--homing alv-stable`: arrive by the verified geometry alone, not
-    /// also when the home vector is shorter than it is at the arrival step
-    /// from the place.
-    #[arg(long)]
-    no_home_vector_arrival: bool,
+    #[command(flatten)]
+    rules: LoopArgs,
     /// Fire the simulated robot's sonar and steer round what it hears
     /// (see `navigate --help`).
     #[arg(long)]
@@ -63,13 +51,7 @@ pub fn run(args: NavEvalArgs) -> Result<()> {
         runs: args.runs,
         seed: args.seed,
         world: args.world.clone(),
-        config: NavConfig {
-            signal: args.homing,
-            arrival_rule: args.arrival,
-            odometry_gate: (!args.no_odometry_gate).then(OdometryGate::default),
-            home_vector_arrival: !args.no_home_vector_arrival,
-            ..NavConfig::default()
-        },
+        config: args.rules.config(args.homing),
         sonar: args.sonar,
         ..NavEvalOptions::default()
     };
@@ -90,9 +72,13 @@ pub fn run(args: NavEvalArgs) -> Result<()> {
             row.median_path_ratio
         );
         if args.sonar {
+            println!("  sonar: {} detours", row.detours);
+        }
+        println!("  {} drives against an obstacle", row.contacts);
+        for (strategy, n) in &row.recoveries {
             println!(
-                "  sonar: {} detours, {} backed off, {} drives against an obstacle",
-                row.detours, row.recoveries, row.contacts
+                "  {n} recoveries: {}",
+                serde_json::to_value(strategy)?.as_str().unwrap_or("")
             );
         }
         for (cause, n) in &row.failures_by_cause {

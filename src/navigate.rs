@@ -13,7 +13,7 @@ use cataglyph_core::Pose2;
 use cataglyph_homing::ElevationBand;
 use cataglyph_localize::{GeometryModel, LandmarkSource, RecognizerConfig};
 use cataglyph_nav::navigator::Observer;
-use cataglyph_nav::{ArrivalRule, HeadingMode, HomingSignal, NavConfig, OdometryGate};
+use cataglyph_nav::{ArrivalRule, HeadingMode, HomingSignal, NavConfig, OdometryGate, Recoveries};
 use cataglyph_robot_api::CompassFaults;
 use clap::Args;
 
@@ -54,22 +54,8 @@ pub struct NavigateArgs {
     landmarks: LandmarkSource,
     #[command(flatten)]
     recognition: RecognitionArgs,
-    /// When the verified geometry says the robot stands at a place:
-    /// `spread` (the median parallax below the threshold, a fifth of the
-    /// landmarks within twice it, and inliers on every textured side of the
-    /// place) or `median` (the median parallax alone, the rule before it).
-    #[arg(long, default_value = "spread")]
-    arrival: ArrivalRule,
-    /// Take the images' word for where the robot is: no bound from
-    /// odometry on the places that arrival, confirmation and localisation
-    /// may put it at.
-    #[arg(long)]
-    no_odometry_gate: bool,
-    /// With `--homing alv-stable`: arrive by the verified geometry alone, not
-    /// also when the home vector is shorter than it is at the arrival step
-    /// from the place.
-    #[arg(long)]
-    no_home_vector_arrival: bool,
+    #[command(flatten)]
+    rules: LoopArgs,
     /// Which features home with the ALV: all, upper, lower, deg:N.
     #[arg(long, default_value = "deg:10")]
     band: ElevationBand,
@@ -156,6 +142,53 @@ impl RecognitionArgs {
     }
 }
 
+/// The loop's rules that a navigation and the navigation benchmark share.
+#[derive(Args)]
+pub struct LoopArgs {
+    /// When the verified geometry says the robot stands at a place:
+    /// `spread` (the median parallax below the threshold, a fifth of the
+    /// landmarks within twice it, and inliers on every textured side of the
+    /// place) or `median` (the median parallax alone, the rule before it).
+    #[arg(long, default_value = "spread")]
+    arrival: ArrivalRule,
+    /// Take the images' word for where the robot is: no bound from
+    /// odometry on the places that arrival, confirmation and localisation
+    /// may put it at.
+    #[arg(long)]
+    no_odometry_gate: bool,
+    /// With `--homing alv-stable`: arrive by the verified geometry alone, not
+    /// also when the home vector is shorter than it is at the arrival step
+    /// from the place.
+    #[arg(long)]
+    no_home_vector_arrival: bool,
+    /// Try nothing before giving up: lost at the first panorama that
+    /// matches no place, a leg given up at its first blocked drive, a stop
+    /// when every path crosses a blocked edge (by default the loop moves
+    /// and localises again, steps aside, retries edges blocked once, homes
+    /// to a goal in view, and takes the homing signal's arrival in the last
+    /// metre of the goal when no signature matches there).
+    #[arg(long)]
+    no_recovery: bool,
+}
+
+impl LoopArgs {
+    /// The loop's settings with `signal` and these rules.
+    pub fn config(&self, signal: HomingSignal) -> NavConfig {
+        NavConfig {
+            signal,
+            arrival_rule: self.arrival,
+            odometry_gate: (!self.no_odometry_gate).then(OdometryGate::default),
+            home_vector_arrival: !self.no_home_vector_arrival,
+            recovery: if self.no_recovery {
+                Recoveries::none()
+            } else {
+                Recoveries::default()
+            },
+            ..NavConfig::default()
+        }
+    }
+}
+
 #[derive(Args)]
 pub struct HardwareArgs {
     /// The pan-tilt unit's serial device, tcp://HOST:PORT, or `aux` when it
@@ -207,16 +240,12 @@ pub fn run(args: NavigateArgs) -> Result<()> {
     }
     let robot: RobotSpec = args.robot.parse().map_err(anyhow::Error::msg)?;
     let config = NavConfig {
-        signal: args.homing,
         band: args.band,
         landmarks: args.landmarks,
-        arrival_rule: args.arrival,
-        odometry_gate: (!args.no_odometry_gate).then(OdometryGate::default),
-        home_vector_arrival: !args.no_home_vector_arrival,
         heading: args.compass,
         seed: args.seed,
         max_duration: Duration::from_secs_f64(args.max_seconds),
-        ..NavConfig::default()
+        ..args.rules.config(args.homing)
     };
     let session = args.recognition.open(&args.map)?;
     let job = Job {

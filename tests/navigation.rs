@@ -14,12 +14,14 @@ use std::sync::Arc;
 
 use cataglyph_app::nav_eval::{NavEvalOptions, NavEvalRow, Site};
 use cataglyph_app::navigate::{Job, Session, SimNoise};
-use cataglyph_core::{PlaceId, Pose2};
+use cataglyph_core::geometry::ImageGeometry;
+use cataglyph_core::{Gray, PlaceId, Pose2};
 use cataglyph_localize::{GeometryModel, RecognizerConfig};
 use cataglyph_nav::navigator::HeadingChange;
 use cataglyph_nav::{
     ArrivalRule, HeadingMode, HeadingSource, HomingSignal, LostReason, NavConfig, NavError,
-    NavEvent, NavFailure, NavReport, PanoramicCamera,
+    NavEvent, NavFailure, NavReport, Observation, PanoramaSource, PanoramicCamera, Recoveries,
+    Recovery,
 };
 use cataglyph_render::world::{Block, Surface};
 use cataglyph_render::{Scene, World};
@@ -582,7 +584,11 @@ fn with_the_sonar_a_robot_in_a_pocket_backs_off() {
         .events
         .iter()
         .filter_map(|e| match e {
-            NavEvent::Recovery { driven_m, .. } => Some(*driven_m),
+            NavEvent::Recovery {
+                driven_m,
+                strategy: Recovery::BackOff,
+                ..
+            } => Some(*driven_m),
             _ => None,
         })
         .collect();
@@ -744,8 +750,10 @@ fn with_the_sonar_a_box_dropped_on_a_leg_is_driven_round() {
 
 /// The square room's 3_0 and 4_0 are closer to the desk than the robot's
 /// radius. Homing to 4_0 (eval navigate's run 3 of seed 1), the legs to them
-/// are blocked, each edge once: the loop stops at rest when no path is left,
-/// never blocked twice on one edge, the cause in its error.
+/// are blocked: the loop steps aside, tries the edges blocked once again
+/// when no path is left, approaches from other neighbours, and stops at rest
+/// with the cause in its error; no edge is blocked more often than once and
+/// once per retry.
 #[test]
 fn an_unreachable_goal_stops_the_robot_with_the_cause() {
     let room = square_room();
@@ -757,9 +765,23 @@ fn an_unreachable_goal_stops_the_robot_with_the_cause() {
     assert!(
         matches!(
             error,
-            NavError::Plan(_) | NavError::Lost(LostReason::Unreachable { .. })
+            NavError::Plan(_)
+                | NavError::Lost(LostReason::Unreachable { .. } | LostReason::Unconfirmed(_))
         ),
         "{error}"
+    );
+    let recovered = |strategy: Recovery| {
+        report
+            .events
+            .iter()
+            .any(|e| matches!(e, NavEvent::Recovery { strategy: s, .. } if *s == strategy))
+    };
+    assert!(
+        recovered(Recovery::SideStep)
+            && recovered(Recovery::RetryEdges)
+            && recovered(Recovery::OtherNeighbour),
+        "{:?}",
+        report.events
     );
     let blocked: Vec<(Option<&str>, &str)> = report
         .legs
@@ -768,10 +790,10 @@ fn an_unreachable_goal_stops_the_robot_with_the_cause() {
         .map(|l| (l.from.as_deref(), l.to.as_str()))
         .collect();
     assert!(!blocked.is_empty());
+    let most = 1 + Recoveries::default().retry_edges as usize;
     for leg in &blocked {
-        assert_eq!(
-            blocked.iter().filter(|b| *b == leg).count(),
-            1,
+        assert!(
+            blocked.iter().filter(|b| *b == leg).count() <= most,
             "{blocked:?}"
         );
     }
@@ -804,21 +826,127 @@ fn a_blind_robot_stops_without_driving() {
     assert!(!failure.report.reached && failure.report.failure.is_some());
 }
 
+/// The other half of the lab, behind the desks: no place of the map is
+/// near, and what the robot sees matches no signature well enough to home.
+/// Without recovery it tries the places it believed near, stays near its
+/// start and stops lost; with it, it steps aside from the desk it drives
+/// into, reaches a place and from there the goal.
 #[test]
-fn a_robot_off_the_map_stops() {
+fn a_robot_off_the_map_stops_or_recovers() {
     let lab = lab();
-    // The other half of the lab, behind the desks: no place of the map is
-    // near, and what the robot sees matches no signature well enough to home.
     let start = Pose2::new(2.4, 6.6, 1.0);
     let goal = lab.session.places.place_named("3_8").unwrap().id;
-    let (result, report, robot) = simulate(&lab, start, goal, NavConfig::default(), 3);
-    println!("off the map: {result:?} after {} legs", report.legs.len());
+    let plain = NavConfig {
+        recovery: Recoveries::none(),
+        ..NavConfig::default()
+    };
+    let (result, report, robot) = simulate(&lab, start, goal, plain, 3);
     let e = result.unwrap_err();
     assert!(matches!(e, NavError::Lost(_)), "{e}");
     assert!(robot.is_stopped() && !report.reached);
-    // It tried to reach the places it believed near, and stayed near its start.
     let end = robot.truth();
     assert!((end.x - start.x).hypot(end.y - start.y) < 1.5);
+    let (result, report, robot) = simulate(&lab, start, goal, NavConfig::default(), 3);
+    let (end, g) = (robot.truth(), lab.pose("3_8"));
+    assert!(
+        result.is_ok() && (end.x - g.x).hypot(end.y - g.y) <= 0.3,
+        "{result:?}"
+    );
+    assert!(report.events.iter().any(|e| matches!(
+        e,
+        NavEvent::Recovery {
+            strategy: Recovery::SideStep,
+            ..
+        }
+    )));
+}
+
+/// A panorama source that, for its first `dark` panoramas, keeps only a few
+/// of the camera's features: the light went off, or a person stood in
+/// front of the camera.
+struct Dazzled {
+    camera: PanoramicCamera,
+    dark: usize,
+}
+
+impl PanoramaSource for Dazzled {
+    fn acquire(
+        &mut self,
+        describe: bool,
+    ) -> cataglyph_robot_api::BoxFuture<'_, Result<Observation, NavError>> {
+        Box::pin(async move {
+            let mut obs = self.camera.acquire(describe).await?;
+            if self.dark > 0 {
+                self.dark -= 1;
+                obs.features.truncate(3);
+            }
+            Ok(obs)
+        })
+    }
+
+    fn image(&mut self) -> cataglyph_robot_api::BoxFuture<'_, Result<Gray, NavError>> {
+        self.camera.image()
+    }
+
+    fn geometry(&self) -> ImageGeometry {
+        self.camera.geometry()
+    }
+}
+
+/// The first panorama matches no place (three features of it are left).
+/// Without recovery the robot is lost where it starts; with it, it drives
+/// half a metre (it stood at no place yet), localises again and reaches the
+/// goal.
+#[test]
+fn a_robot_that_sees_nothing_it_knows_moves_and_localises_again() {
+    let lab = lab();
+    let goal = lab.session.resolve("3_8").unwrap();
+    let start = lab.pose("1_3");
+    let run = |recovery: Recoveries| {
+        let job = Job {
+            config: NavConfig {
+                recovery,
+                ..NavConfig::default()
+            },
+            start: Some(start),
+            seed: 5,
+            ..Job::new(goal)
+        };
+        let robot = lab.session.sim_robot(&lab.world, &job).unwrap();
+        let mut source = Dazzled {
+            camera: lab.camera(robot.truth_source()),
+            dark: 1,
+        };
+        let result = runtime().block_on(lab.session.drive(&job, &robot, &mut source, None));
+        (result, robot)
+    };
+    let (result, robot) = run(Recoveries::none());
+    let failure = result.expect_err("nothing matched");
+    assert!(
+        matches!(failure.error, NavError::Lost(LostReason::NoMatch { .. })),
+        "{}",
+        failure.error
+    );
+    assert!(robot.is_stopped());
+    assert_eq!(Pose2::path_length(&robot.trajectory()), 0.0);
+    let (result, robot) = run(Recoveries::default());
+    let report = result.unwrap_or_else(|f| panic!("{}: {:?}", f.error, f.report.legs));
+    let moved: Vec<f64> = report
+        .events
+        .iter()
+        .filter_map(|e| match e {
+            NavEvent::Recovery {
+                strategy: Recovery::Relocalise,
+                driven_m,
+                ..
+            } => Some(*driven_m),
+            _ => None,
+        })
+        .collect();
+    assert_eq!(moved.len(), 1, "{:?}", report.events);
+    assert!((moved[0] - 0.5).abs() < 0.05, "{moved:?}");
+    let (end, g) = (robot.truth(), lab.pose("3_8"));
+    assert!((end.x - g.x).hypot(end.y - g.y) <= 0.3);
 }
 
 /// Twenty runs of seed 1 of `options` in `lab` (labelled `label` in the
@@ -853,25 +981,26 @@ fn harder_rooms(least: [(&'static str, usize, usize); 4]) -> impl Iterator<Item 
     })
 }
 
-/// Issue 17's items 4 and 5, measured: twenty runs of seed 1 in each of
+/// Issue 17's items 4, 5 and 6, measured: twenty runs of seed 1 in each of
 /// the rooms of `docs/worlds.md` and their changed variants (the map from
 /// the original) with the loop's defaults (the flat-world model, the spread
-/// rule, the odometry gate, no sonar), each at least what docs/evaluation.md
-/// reports; in the tiled hall the median rule without the gate (the loop
-/// before) reaches far fewer.
+/// rule, the odometry gate, the recoveries, no sonar), each at least what
+/// docs/evaluation.md reports; in the tiled hall the median rule without
+/// the gate and without recovery (the loop before) reaches far fewer.
 #[test]
 #[ignore = "a measurement for docs/evaluation.md (about 35 minutes); make eval-navigation"]
 fn twenty_navigations_in_each_harder_room() {
     let before = NavConfig {
         arrival_rule: ArrivalRule::Median,
         odometry_gate: None,
+        recovery: Recoveries::none(),
         ..NavConfig::default()
     };
     for (lab, least) in harder_rooms([
-        ("plain-room", 20, 14),
-        ("tiled-hall", 20, 14),
-        ("box-yard", 17, 0),
-        ("office", 17, 11),
+        ("plain-room", 20, 17),
+        ("tiled-hall", 20, 18),
+        ("box-yard", 17, 2),
+        ("office", 18, 19),
     ]) {
         let world = lab.world.name.clone();
         let reached = twenty(&lab, NavEvalOptions::default(), "default").reached;
@@ -920,8 +1049,8 @@ fn twenty_navigations_in_each_harder_room_with_the_sonar() {
 /// benchmark's ten (0_1 to 5_0) arrived at once where it started, three
 /// legs in a row, and stopped with no path left. Odometry tells the copies
 /// apart: it refuses the arrivals it cannot have driven, and the run
-/// reaches the goal; on the images' word alone (the median rule, no gate)
-/// it does not.
+/// reaches the goal; on the images' word alone (the median rule, no gate,
+/// and nothing tried to recover) it does not.
 #[test]
 fn in_the_tiled_hall_odometry_tells_the_copies_apart() {
     let hall = room("tiled-hall", "tiled-hall");
@@ -948,9 +1077,11 @@ fn in_the_tiled_hall_odometry_tells_the_copies_apart() {
         )
         .count();
     assert!(refused > 0, "{:?}", report.legs);
+    // Nothing tried to recover, as the loop was then.
     let images_only = NavConfig {
         arrival_rule: ArrivalRule::Median,
         odometry_gate: None,
+        recovery: Recoveries::none(),
         ..NavConfig::default()
     };
     let (result, report, _) = run_job(&hall, &job(images_only));

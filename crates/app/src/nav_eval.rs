@@ -14,7 +14,7 @@ use std::sync::Arc;
 
 use anyhow::{bail, Result};
 use cataglyph_core::{PlaceId, Pose2};
-use cataglyph_nav::{LostReason, NavConfig, NavError, NavEvent};
+use cataglyph_nav::{LostReason, NavConfig, NavError, NavEvent, Recovery};
 use cataglyph_render::{Scene, World};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -25,9 +25,6 @@ use crate::world::scene_of;
 
 /// A run has reached its goal when it ends this close to it, metres.
 pub const REACHED_WITHIN: f64 = 0.3;
-
-/// How the loop words a leg that a drive against an obstacle ended.
-const CONTACT: &str = "blocked after";
 
 /// The fewest edges between a pair's start place and its goal.
 pub const MIN_EDGES: usize = 4;
@@ -119,8 +116,9 @@ pub struct NavRun {
     pub contacts: usize,
     /// Steps the sonar turned off the homing direction, round an echo.
     pub detours: usize,
-    /// Recoveries the loop tried instead of giving a leg up.
-    pub recoveries: usize,
+    /// Recoveries the loop tried instead of giving a leg (or the run) up,
+    /// by strategy.
+    pub recoveries: BTreeMap<Recovery, usize>,
 }
 
 /// What the runs in one world come to.
@@ -144,8 +142,8 @@ pub struct NavEvalRow {
     pub contacts: usize,
     /// Steps of all the runs that the sonar turned round an echo.
     pub detours: usize,
-    /// Recoveries of all the runs.
-    pub recoveries: usize,
+    /// Recoveries of all the runs, by strategy.
+    pub recoveries: BTreeMap<Recovery, usize>,
 }
 
 /// What to run.
@@ -282,20 +280,22 @@ impl<'s> Site<'s> {
             .iter()
             .filter_map(|l| l.failure.clone())
             .collect();
-        let contacts = leg_failures
+        let contacts = report
+            .events
             .iter()
-            .filter(|f| f.starts_with(CONTACT))
+            .filter(|e| matches!(e, NavEvent::Step { contact: true, .. }))
             .count();
         let detours = report
             .events
             .iter()
             .filter(|e| matches!(e, NavEvent::Step { sonar: Some(s), .. } if s.detour))
             .count();
-        let recoveries = report
-            .events
-            .iter()
-            .filter(|e| matches!(e, NavEvent::Recovery { .. }))
-            .count();
+        let mut recoveries = BTreeMap::new();
+        for e in &report.events {
+            if let NavEvent::Recovery { strategy, .. } = e {
+                *recoveries.entry(*strategy).or_insert(0) += 1;
+            }
+        }
         let cause = match (&error, reached) {
             (_, true) => None,
             (Some(e), false) => Some(Cause::of(e, &leg_failures)),
@@ -397,7 +397,12 @@ pub fn row(world: &str, runs: &[NavRun]) -> NavEvalRow {
         failures_by_cause,
         contacts: runs.iter().map(|r| r.contacts).sum(),
         detours: runs.iter().map(|r| r.detours).sum(),
-        recoveries: runs.iter().map(|r| r.recoveries).sum(),
+        recoveries: runs.iter().fold(BTreeMap::new(), |mut all, r| {
+            for (&k, &n) in &r.recoveries {
+                *all.entry(k).or_insert(0) += n;
+            }
+            all
+        }),
     }
 }
 
@@ -457,7 +462,7 @@ mod tests {
             leg_failures: Vec::new(),
             contacts: 0,
             detours: 0,
-            recoveries: 0,
+            recoveries: BTreeMap::new(),
         }
     }
 

@@ -988,6 +988,24 @@ pub fn progress_line(e: &NavEvent) -> Option<String> {
             Recovery::BackOff => {
                 format!("recovery on the leg to {to}: the sonar heard no way on, backed off {driven_m:.2} m")
             }
+            Recovery::SideStep => {
+                format!("recovery on the leg to {to}: the drive was blocked, backed off and stepped aside ({driven_m:.2} m)")
+            }
+            Recovery::Relocalise => {
+                format!("recovery: no place matched, drove {driven_m:.2} m to localise again")
+            }
+            Recovery::OtherNeighbour => {
+                format!("recovery: the new path approaches {to} from another neighbour")
+            }
+            Recovery::RetryEdges => format!(
+                "recovery: every path to {to} crossed a blocked edge; the edges blocked once are tried again"
+            ),
+            Recovery::GoalInView => {
+                format!("recovery: the goal {to} is in view, homing to it directly")
+            }
+            Recovery::LastMetre => format!(
+                "recovery: no signature matched where the homing signal arrived, within the last metre of {to}: arrival taken"
+            ),
         },
         NavEvent::Implausible {
             claim,

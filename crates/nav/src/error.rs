@@ -225,6 +225,9 @@ pub enum ConfigProblem {
     /// per metre is negative.
     #[error("the odometry gate needs a positive base and a part per metre of 0 or more")]
     OdometryGate,
+    /// A last metre of recovery that is not a positive distance.
+    #[error("the last metre of recovery must be a positive distance")]
+    LastMetre,
     /// A parallax threshold that is not a positive number of radians.
     #[error("arrival and at-place parallaxes must be positive radians")]
     Parallaxes,

@@ -39,7 +39,8 @@ pub use error::{BlindFrame, ConfigProblem, LostReason, MapProblem, NavError};
 pub use heading::{HeadingMode, HeadingSource, HeadingTracker};
 pub use navigator::{
     both, on_events, ArrivalRule, HomingSignal, LegReport, NavConfig, NavEvent, NavFailure,
-    NavReport, Navigator, OdometryGate, Robot, SonarStep, View, ViewPurpose, Watch,
+    NavReport, Navigator, OdometryGate, Recoveries, Recovery, Robot, SonarStep, View, ViewPurpose,
+    Watch,
 };
 pub use places::{NavMap, NavPlace};
 pub use source::{Observation, Panorama, PanoramaSource, PanoramicCamera};

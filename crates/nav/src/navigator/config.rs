@@ -104,6 +104,59 @@ impl OdometryGate {
     }
 }
 
+/// What the loop tries before it gives up (each a [`crate::navigator::Recovery`]
+/// event when it is tried). [`Recoveries::none`] is the loop without them:
+/// lost at the first panorama that matches no place, a leg given up at the
+/// first blocked drive, a stop when every path is blocked.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Recoveries {
+    /// A panorama that matches no place: the robot drives back towards the
+    /// place it last stood at (by odometry), or half a metre the freest way
+    /// when it knows none, and localises again; this many times in a run.
+    pub relocalise_moves: u32,
+    /// A drive blocked by contact, or refused because it was blocked from
+    /// this spot before: the robot backs off a little, steps a third of a
+    /// metre to the side and homes on; this many times in a leg.
+    pub side_steps: u32,
+    /// Every path to the goal crosses an edge blocked on this run: the
+    /// edges blocked once are tried again (an edge blocked twice stays
+    /// blocked), this many times in a run.
+    pub retry_edges: u32,
+    /// Localising again after a leg failed, with the goal among the verified
+    /// places (where odometry allows): the robot homes to the goal directly.
+    pub goal_in_view: bool,
+    /// On the leg to the goal: when no signature matches where the homing
+    /// signal arrived and odometry puts the robot within this many metres of
+    /// the goal, the signal's arrival is taken (not confirmed); `None`:
+    /// never.
+    pub last_metre: Option<f64>,
+}
+
+impl Default for Recoveries {
+    fn default() -> Self {
+        Self {
+            relocalise_moves: 3,
+            side_steps: 2,
+            retry_edges: 2,
+            goal_in_view: true,
+            last_metre: Some(1.0),
+        }
+    }
+}
+
+impl Recoveries {
+    /// None of them.
+    pub fn none() -> Self {
+        Self {
+            relocalise_moves: 0,
+            side_steps: 0,
+            retry_edges: 0,
+            goal_in_view: false,
+            last_metre: None,
+        }
+    }
+}
+
 /// Settings of the loop.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct NavConfig {
@@ -163,6 +216,8 @@ pub struct NavConfig {
     /// fires a sonar ring ([`crate::avoid`]); `None` drives blind even
     /// then.
     pub avoid: Option<AvoidConfig>,
+    /// What the loop tries before it gives up.
+    pub recovery: Recoveries,
     /// Seed of the random steps.
     pub seed: u64,
 }
@@ -191,6 +246,7 @@ impl Default for NavConfig {
             at_place_parallax: 1.5f64.to_radians(),
             drive: DriveConfig::default(),
             avoid: Some(AvoidConfig::default()),
+            recovery: Recoveries::default(),
             seed: 1,
         }
     }
@@ -238,6 +294,9 @@ impl NavConfig {
         }
         if let Some(a) = &self.avoid {
             a.check()?;
+        }
+        if self.recovery.last_metre.is_some_and(|m| !positive(m)) {
+            return Err(ConfigProblem::LastMetre.into());
         }
         Ok(())
     }

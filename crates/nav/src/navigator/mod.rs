@@ -34,8 +34,9 @@ use cataglyph_core::angle::{angular_difference, wrap_pi};
 use cataglyph_core::{Bearing, PlaceId, Pose2};
 use cataglyph_homing::{ElevationBand, Snapshot, StepKind};
 use cataglyph_localize::{Hypothesis, LandmarkPair};
+use cataglyph_planner::{PlanError, Planner};
 use cataglyph_robot_api::{Compass, MobileBase};
-use rand::SeedableRng;
+use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use tokio::time::Instant;
 
@@ -44,7 +45,7 @@ mod report;
 mod step;
 
 pub use cataglyph_homing::HomingSignal;
-pub use config::{ArrivalRule, NavConfig, OdometryGate};
+pub use config::{ArrivalRule, NavConfig, OdometryGate, Recoveries};
 pub use report::{
     ArrivedBy, Claim, HeadingChange, LegReport, NavEvent, NavFailure, NavReport, Recovery,
     SonarStep,
@@ -52,7 +53,7 @@ pub use report::{
 
 use step::{for_leg, AtPlace, Decision, Leg, Move, StableLeg, StepInput};
 
-use crate::avoid::{Guard, Way};
+use crate::avoid::{free_run, Guard, Way};
 use crate::heading::{
     map_fix, visual_fix, Heading, HeadingMode, HeadingNote, HeadingTracker, VisualFix,
 };
@@ -163,6 +164,8 @@ struct Arrival {
     step: f64,
     /// The parallax below which it has arrived, radians.
     parallax: f64,
+    /// Whether the place is the goal.
+    goal: bool,
 }
 
 /// What a run does.
@@ -200,6 +203,37 @@ const MAX_GATED_ARRIVALS: u32 = 4;
 const SAME_SPOT: f64 = 0.2;
 /// ... and this close to its heading, radians, a drive is not tried again.
 const SAME_WAY: f64 = std::f64::consts::FRAC_PI_6;
+/// A side step: back off this far (metres, at most what the blocked drive
+/// covered, and at least [`SIDE_STEP_BACK_MIN`]) ...
+const SIDE_STEP_BACK: f64 = 0.15;
+/// ... (the robot came from there) ...
+const SIDE_STEP_BACK_MIN: f64 = 0.05;
+/// ... then this far square to the blocked way, metres.
+const SIDE_STEP: f64 = 0.33;
+/// The farthest a move to localise again drives, metres.
+const RELOCALISE_MOVE: f64 = 0.5;
+
+/// The edges a run blocked, and how often.
+#[derive(Default)]
+struct EdgeBlocks(std::collections::HashMap<(PlaceId, PlaceId), u32>);
+
+impl EdgeBlocks {
+    /// Blocks the edge `a`-`b` in `planner`, and counts it.
+    fn block(&mut self, planner: &mut Planner, a: PlaceId, b: PlaceId) -> Result<(), PlanError> {
+        *self.0.entry((a.min(b), a.max(b))).or_insert(0) += 1;
+        planner.block(a, b)
+    }
+
+    /// Unblocks the edges of `planner` blocked once; those blocked more
+    /// often stay blocked.
+    fn retry(&self, planner: &mut Planner) -> Result<(), PlanError> {
+        planner.unblock_all();
+        for &(a, b) in self.0.iter().filter(|(_, &n)| n > 1).map(|(e, _)| e) {
+            planner.block(a, b)?;
+        }
+        Ok(())
+    }
+}
 
 /// The navigation loop over one map.
 pub struct Navigator<'m> {
@@ -228,6 +262,14 @@ struct Run<'r, 'a> {
     /// Where odometry puts the robot since it last stood at a place with a
     /// pose; `None` before that, and after the heading was lost or reset.
     reckoning: Option<Reckoning>,
+    /// The pose of the place the robot last stood at, when it has one.
+    last_place: Option<Pose2>,
+    /// Legs that failed or were blocked.
+    failed_legs: u32,
+    /// Moves to localise again made ([`Recoveries::relocalise_moves`]).
+    relocalise_moves: u32,
+    /// What the run may try before it gives up.
+    recovery: Recoveries,
 }
 
 /// Dead reckoning in the map's frame from the last place the robot stood at.
@@ -297,6 +339,7 @@ impl Run<'_, '_> {
     /// dead reckoning starts again there.
     fn stands_at(&mut self, place: Option<Pose2>) {
         let odometry = self.robot.base.state().pose;
+        self.last_place = place;
         self.reckoning = place.map(|p| Reckoning {
             at: [p.x, p.y],
             odometry,
@@ -407,6 +450,14 @@ impl<'m> Navigator<'m> {
             blocked_legs: std::collections::HashMap::new(),
             unreachable: Vec::new(),
             reckoning: None,
+            last_place: None,
+            failed_legs: 0,
+            relocalise_moves: 0,
+            // A homing leg alone measures the signal: nothing else is tried.
+            recovery: match task {
+                Task::Navigate => self.config.recovery,
+                Task::Home => Recoveries::none(),
+            },
         };
         run.emit(NavEvent::HeadingMode {
             mode,
@@ -515,6 +566,11 @@ impl<'m> Navigator<'m> {
         // (a box in the way, a place too close to a wall for the robot's
         // body): localisation does not send the robot there again.
         let mut unreached: Vec<PlaceId> = Vec::new();
+        // How often each edge was blocked on this run (lower id first).
+        let mut edge_blocks = EdgeBlocks::default();
+        let mut retries = 0u32;
+        // The last leg that failed: (from, to).
+        let mut failed: Option<(PlaceId, PlaceId)> = None;
         loop {
             self.check_time(run)?;
             let current = match at {
@@ -534,11 +590,38 @@ impl<'m> Navigator<'m> {
                 });
                 return Ok(());
             }
-            let route = planner.plan(current, goal)?;
+            let route = match planner.plan(current, goal) {
+                Ok(r) => r,
+                Err(PlanError::Blocked { .. }) if retries < run.recovery.retry_edges => {
+                    retries += 1;
+                    edge_blocks.retry(&mut planner)?;
+                    run.emit(NavEvent::Recovery {
+                        leg: run.report.legs.len(),
+                        to: self.name(goal),
+                        strategy: Recovery::RetryEdges,
+                        driven_m: 0.0,
+                    });
+                    continue;
+                }
+                Err(e) => return Err(e.into()),
+            };
             run.emit(NavEvent::Planned {
                 path: route.places.iter().map(|&p| self.name(p)).collect(),
                 length: route.length,
             });
+            if let Some((before, place)) = failed.take() {
+                let k = route.places.iter().position(|&p| p == place);
+                if let Some(via) = k.filter(|&k| k > 0).map(|k| route.places[k - 1]) {
+                    if via != before {
+                        run.emit(NavEvent::Recovery {
+                            leg: run.report.legs.len(),
+                            to: self.name(place),
+                            strategy: Recovery::OtherNeighbour,
+                            driven_m: 0.0,
+                        });
+                    }
+                }
+            }
             let mut from = current;
             for &next in &route.places[1..] {
                 self.check_time(run)?;
@@ -550,19 +633,21 @@ impl<'m> Navigator<'m> {
                         unreached.clear();
                     }
                     LegEnd::Elsewhere(p) => {
-                        planner.block(from, next)?;
+                        edge_blocks.block(&mut planner, from, next)?;
                         at = Some(p);
                         unreached.clear();
                         break;
                     }
                     LegEnd::Failed => {
-                        planner.block(from, next)?;
+                        edge_blocks.block(&mut planner, from, next)?;
+                        failed = Some((from, next));
                         unreached.push(next);
                         at = None;
                         break;
                     }
                     LegEnd::Blocked => {
-                        planner.block(from, next)?;
+                        edge_blocks.block(&mut planner, from, next)?;
+                        failed = Some((from, next));
                         let every = self
                             .map
                             .neighbours(next)
@@ -583,11 +668,13 @@ impl<'m> Navigator<'m> {
             Arrival {
                 step: self.config.arrival_step,
                 parallax: self.config.arrival_parallax,
+                goal: true,
             }
         } else {
             Arrival {
                 step: self.config.via_arrival_step,
                 parallax: self.config.via_arrival_parallax,
+                goal: false,
             }
         }
     }
@@ -607,6 +694,17 @@ impl<'m> Navigator<'m> {
         let obs = run.robot.panorama.acquire(true).await?;
         let loc = self.map.recognizer().localize(&obs.features)?;
         let Some(first) = loc.best() else {
+            if run.relocalise_moves < run.recovery.relocalise_moves {
+                run.relocalise_moves += 1;
+                let driven_m = self.move_to_localise(run).await?;
+                run.emit(NavEvent::Recovery {
+                    leg: run.report.legs.len(),
+                    to: self.name(goal),
+                    strategy: Recovery::Relocalise,
+                    driven_m,
+                });
+                return Ok(None);
+            }
             return Err(LostReason::NoMatch {
                 features: obs.features.len(),
             }
@@ -628,10 +726,26 @@ impl<'m> Navigator<'m> {
                 self.plausible(run, h.place, Claim::Localisation);
             }
         }
-        let best = plausible
+        let mut best = plausible
             .map(|k| reachable[k])
             .or(reachable.first().copied())
             .unwrap_or(first);
+        // After a failed leg, a goal in view is homed to directly.
+        if run.recovery.goal_in_view && run.failed_legs > 0 && best.place != goal {
+            let in_view = reachable
+                .iter()
+                .copied()
+                .find(|h| h.place == goal && self.implausible(run, goal).is_none());
+            if let Some(h) = in_view {
+                run.emit(NavEvent::Recovery {
+                    leg: run.report.legs.len(),
+                    to: self.name(goal),
+                    strategy: Recovery::GoalInView,
+                    driven_m: 0.0,
+                });
+                best = h;
+            }
+        }
         // Second choice is a guess among the ambiguous: the robot goes there
         // and checks.
         let ambiguous = loc.ambiguous || best.place != first.place;
@@ -702,14 +816,17 @@ impl<'m> Navigator<'m> {
         let legs = run.blocked_legs.entry(place).or_insert(0);
         *legs += 1;
         let legs = *legs;
-        if !every || run.unreachable.contains(&place) {
+        if !every {
             return Ok(());
         }
-        run.unreachable.push(place);
-        run.emit(NavEvent::Unreachable {
-            place: self.name(place),
-            blocked_legs: legs,
-        });
+        if !run.unreachable.contains(&place) {
+            run.unreachable.push(place);
+            run.emit(NavEvent::Unreachable {
+                place: self.name(place),
+                blocked_legs: legs,
+            });
+        }
+        // Also when the edges to it were tried again.
         if place == goal {
             return Err(LostReason::Unreachable {
                 place: self.name(place),
@@ -779,6 +896,7 @@ impl<'m> Navigator<'m> {
         let mut at_arrival = None;
         let mut blocked = false;
         let mut backed_off = 0u32;
+        let mut side_steps = 0u32;
         // Arrivals that odometry did not allow.
         let mut gated = 0u32;
         let mut arrived_by = None;
@@ -908,6 +1026,9 @@ impl<'m> Navigator<'m> {
                             if self
                                 .back_off(run, &g, leg, &target.name, &mut backed_off)
                                 .await?
+                                || self
+                                    .side_step(run, leg, &target.name, 0.0, &mut side_steps)
+                                    .await?
                             {
                                 continue;
                             }
@@ -927,6 +1048,12 @@ impl<'m> Navigator<'m> {
                 (s.x - here.x).hypot(s.y - here.y) < SAME_SPOT
                     && angular_difference(s.heading, here.heading) < SAME_WAY
             }) {
+                if self
+                    .side_step(run, leg, &target.name, 0.0, &mut side_steps)
+                    .await?
+                {
+                    continue;
+                }
                 blocked = true;
                 break Some("blocked: a drive this way from here was blocked before".into());
             }
@@ -961,6 +1088,7 @@ impl<'m> Navigator<'m> {
                 heading_deg: heading.value.to_degrees(),
                 heading_source: heading.source,
                 driven_m: driven,
+                contact: matches!(outcome, DriveOutcome::Blocked(_)),
                 features: current.bearings.len(),
                 home_magnitude,
                 sonar,
@@ -968,6 +1096,12 @@ impl<'m> Navigator<'m> {
             match outcome {
                 DriveOutcome::Blocked(d) => {
                     run.blocked_spots.push(here);
+                    if self
+                        .side_step(run, leg, &target.name, d, &mut side_steps)
+                        .await?
+                    {
+                        continue;
+                    }
                     blocked = true;
                     break Some(format!("blocked after {d:.2} m of a step"));
                 }
@@ -982,6 +1116,12 @@ impl<'m> Navigator<'m> {
                         {
                             continue;
                         }
+                    }
+                    if self
+                        .side_step(run, leg, &target.name, d, &mut side_steps)
+                        .await?
+                    {
+                        continue;
                     }
                     blocked = true;
                     break Some(format!(
@@ -998,6 +1138,21 @@ impl<'m> Navigator<'m> {
             None if !self.config.confirm => (LegEnd::Arrived, false, None),
             None => self.confirm(run, to, at_arrival).await?,
         };
+        let (end, failure) = match end {
+            LegEnd::Failed if arrival.goal && arrived_by.is_some() && self.last_metre(run, to) => {
+                run.emit(NavEvent::Recovery {
+                    leg,
+                    to: target.name.clone(),
+                    strategy: Recovery::LastMetre,
+                    driven_m: 0.0,
+                });
+                (LegEnd::Arrived, None)
+            }
+            end => (end, failure),
+        };
+        if matches!(end, LegEnd::Failed | LegEnd::Blocked) {
+            run.failed_legs += 1;
+        }
         match end {
             LegEnd::Arrived => run.stands_at(self.pose(to)),
             LegEnd::Elsewhere(p) => run.stands_at(self.pose(p)),
@@ -1085,6 +1240,115 @@ impl<'m> Navigator<'m> {
         Ok(backed)
     }
 
+    /// Whether odometry puts the robot within the last metre of recovery
+    /// ([`Recoveries::last_metre`]) of `to`.
+    fn last_metre(&self, run: &mut Run<'_, '_>, to: PlaceId) -> bool {
+        run.reckon();
+        match (run.recovery.last_metre, run.reckoning, self.pose(to)) {
+            (Some(m), Some(r), Some(p)) => (p.x - r.at[0]).hypot(p.y - r.at[1]) <= m,
+            _ => false,
+        }
+    }
+
+    /// Turns by `way` (robot frame) and drives `distance` metres (negative:
+    /// backwards), watched by the sonar when there is one.
+    async fn drive_way(
+        &self,
+        run: &Run<'_, '_>,
+        way: f64,
+        distance: f64,
+    ) -> Result<DriveOutcome, NavError> {
+        let drive_cfg = &self.config.drive;
+        turn(run.robot.base, way, drive_cfg).await?;
+        match &run.guard {
+            Some(g) => {
+                g.settle(run.robot.base, drive_cfg).await?;
+                drive_guarded(run.robot.base, distance, drive_cfg, Some(g.as_ref())).await
+            }
+            None => drive(run.robot.base, distance, drive_cfg).await,
+        }
+    }
+
+    /// The side step of a blocked drive that covered `covered` metres:
+    /// backs off a little (the way it came), then steps [`SIDE_STEP`]
+    /// square to the way it faced: the side the sonar hears freer, or a
+    /// seeded coin's without one; says so. Whether it did (at most
+    /// [`Recoveries::side_steps`] in a leg, `tries` counted here).
+    async fn side_step(
+        &self,
+        run: &mut Run<'_, '_>,
+        leg: usize,
+        to: &str,
+        covered: f64,
+        tries: &mut u32,
+    ) -> Result<bool, NavError> {
+        if *tries >= run.recovery.side_steps {
+            return Ok(false);
+        }
+        *tries += 1;
+        let back = covered.clamp(SIDE_STEP_BACK_MIN, SIDE_STEP_BACK);
+        let backed = self.drive_way(run, 0.0, -back).await?.driven();
+        let side = match run.guard.clone() {
+            Some(g) => {
+                let rest = g.settle(run.robot.base, &self.config.drive).await?;
+                let points = g.points(&rest);
+                let free = |d: f64| free_run(&points, d, g.config().half_width());
+                if free(FRAC_PI_2) >= free(-FRAC_PI_2) {
+                    FRAC_PI_2
+                } else {
+                    -FRAC_PI_2
+                }
+            }
+            None if run.rng.gen_bool(0.5) => FRAC_PI_2,
+            None => -FRAC_PI_2,
+        };
+        let stepped = self.drive_way(run, side, SIDE_STEP).await?.driven();
+        run.emit(NavEvent::Recovery {
+            leg,
+            to: to.to_string(),
+            strategy: Recovery::SideStep,
+            driven_m: backed.abs() + stepped.abs(),
+        });
+        Ok(true)
+    }
+
+    /// The move before localising again where no place matched: back towards
+    /// the place the robot last stood at, as far as odometry puts it (at
+    /// most [`RELOCALISE_MOVE`]); without one (or standing on it), that far
+    /// the way the sonar hears freest, or a seeded random way without a
+    /// sonar. The metres driven.
+    async fn move_to_localise(&self, run: &mut Run<'_, '_>) -> Result<f64, NavError> {
+        run.reckon();
+        let heading = run.heading(None).await?.value;
+        let back = match (run.reckoning, run.last_place) {
+            (Some(r), Some(p)) => {
+                let (dx, dy) = (p.x - r.at[0], p.y - r.at[1]);
+                let d = dx.hypot(dy);
+                (d > SIDE_STEP_BACK).then(|| (wrap_pi(dy.atan2(dx) - heading), d))
+            }
+            _ => None,
+        };
+        let (way, distance) = match (back, run.guard.clone()) {
+            (Some((way, d)), _) => (way, d.min(RELOCALISE_MOVE)),
+            (None, Some(g)) => {
+                let rest = g.settle(run.robot.base, &self.config.drive).await?;
+                let points = g.points(&rest);
+                let free = |d: f64| free_run(&points, d, g.config().half_width());
+                let way = (0..12)
+                    .map(|k| wrap_pi(f64::from(k) * std::f64::consts::PI / 6.0))
+                    .max_by(|a, b| free(*a).total_cmp(&free(*b)))
+                    .unwrap_or(0.0);
+                (way, RELOCALISE_MOVE)
+            }
+            (None, None) => (
+                run.rng
+                    .gen_range(-std::f64::consts::PI..std::f64::consts::PI),
+                RELOCALISE_MOVE,
+            ),
+        };
+        Ok(self.drive_way(run, way, distance).await?.driven().abs())
+    }
+
     /// Matches the panorama where the robot stopped against `to` and its
     /// neighbours.
     async fn confirm(
@@ -1170,10 +1434,54 @@ mod tests {
                 },
                 ..NavConfig::default()
             },
+            NavConfig {
+                recovery: Recoveries {
+                    last_metre: Some(-1.0),
+                    ..Recoveries::default()
+                },
+                ..NavConfig::default()
+            },
         ];
         for c in bad {
             let e = c.check().unwrap_err();
             assert!(matches!(e, NavError::Config(_)), "{e}");
         }
+        let plain = NavConfig {
+            recovery: Recoveries::none(),
+            ..NavConfig::default()
+        };
+        assert!(plain.check().is_ok());
+    }
+
+    /// A line of four places, 0-1-2-3.
+    fn line() -> Planner {
+        Planner::new(
+            (0..4).map(|i| (PlaceId(i), format!("{i}"), None)),
+            (0..3).map(|i| (PlaceId(i), PlaceId(i + 1), Some(1.0))),
+        )
+        .unwrap()
+    }
+
+    #[test]
+    fn edges_blocked_once_are_tried_again_and_those_blocked_twice_are_not() {
+        let mut planner = line();
+        let mut blocks = EdgeBlocks::default();
+        blocks.block(&mut planner, PlaceId(1), PlaceId(2)).unwrap();
+        blocks.block(&mut planner, PlaceId(3), PlaceId(2)).unwrap();
+        assert!(matches!(
+            planner.plan(PlaceId(0), PlaceId(3)),
+            Err(PlanError::Blocked { blocked: 2, .. })
+        ));
+        blocks.retry(&mut planner).unwrap();
+        assert_eq!(
+            planner.plan(PlaceId(0), PlaceId(3)).unwrap().places.len(),
+            4
+        );
+        // Blocked again (either way round): the edge 2-3 has failed twice.
+        blocks.block(&mut planner, PlaceId(2), PlaceId(3)).unwrap();
+        blocks.retry(&mut planner).unwrap();
+        assert!(planner.is_blocked(PlaceId(3), PlaceId(2)));
+        assert!(!planner.is_blocked(PlaceId(1), PlaceId(2)));
+        assert!(planner.plan(PlaceId(0), PlaceId(3)).is_err());
     }
 }

@@ -65,6 +65,9 @@ pub enum NavEvent {
         heading_source: HeadingSource,
         /// The length driven, metres (odometry).
         driven_m: f64,
+        /// Whether the drive ended against an obstacle (a stalled wheel, a
+        /// bumper).
+        contact: bool,
         /// Features in the band.
         features: usize,
         /// Length of the home vector, when one was computed.
@@ -92,11 +95,13 @@ pub enum NavEvent {
         /// Its legs that ended blocked.
         blocked_legs: u32,
     },
-    /// Instead of giving a leg up, the loop tried another way on.
+    /// Instead of giving a leg (or the run) up, the loop tried another way
+    /// on.
     Recovery {
-        /// The leg's number, from 0.
+        /// The leg's number, from 0 (for a recovery between legs: the number
+        /// the next leg will have).
         leg: usize,
-        /// The target place.
+        /// The place it concerns: the leg's target, or the goal.
         to: String,
         /// What it tried.
         strategy: Recovery,
@@ -143,12 +148,31 @@ pub enum Claim {
 }
 
 /// What the loop tries before it gives a leg up ([`NavEvent::Recovery`]).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum Recovery {
     /// The sonar heard no way on: the robot backed straight off, where the
     /// ring heard the way back free, and homes on from there.
     BackOff,
+    /// A drive was blocked (or refused: blocked from this spot before): the
+    /// robot backed off a little and stepped aside, and homes on from there.
+    SideStep,
+    /// No place matched the panorama: the robot drove back towards the
+    /// place it last stood at (or the freest way) to localise again there.
+    Relocalise,
+    /// A leg to the place failed: the new path approaches it from another
+    /// neighbour.
+    OtherNeighbour,
+    /// Every path to the goal crossed a blocked edge: the edges blocked once
+    /// are tried again.
+    RetryEdges,
+    /// Localising after a failed leg, the goal verified among the places:
+    /// the robot homes to the goal directly.
+    GoalInView,
+    /// No signature matched where the homing signal arrived at the goal,
+    /// and odometry puts the robot within the last metre of it: the
+    /// signal's arrival is taken.
+    LastMetre,
 }
 
 /// What the sonar made of a homing step ([`NavEvent::Step`]).
