@@ -132,8 +132,11 @@ async fn navigate(args: &Args) -> Result<bool> {
 
     // The base. The driver sends STOP and CLOSE by itself on Ctrl-C, and STOP
     // when it is dropped.
+    // The sonar ring fires (the loop steers round what it hears), as
+    // `cataglyph navigate` fires it unless told `--no-sonar`.
     let config = P2osConfig {
         stop_on_ctrl_c: true,
+        sonar: job.sonar,
         ..P2osConfig::default()
     };
     let robot = P2osRobot::connect(&args.robot, config)

@@ -4,8 +4,8 @@
 # room and in its -changed variant (the map from the original).
 # Usage: scripts/eval-rooms.sh [RUNS] [OUT_DIR] [EVAL_FLAG...]
 #   (default 20, target/eval-rooms; needs a release build). Flags after the
-#   folder go to every `eval navigate`, and name its files: with `--sonar`
-#   the rows are ROOM-sonar.json.
+#   folder go to every `eval navigate`, and name its files: with `--no-sonar`
+#   the rows are ROOM-no-sonar.json (the sonar is on by default).
 set -euo pipefail
 runs=${1:-20}
 out=${2:-target/eval-rooms}

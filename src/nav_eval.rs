@@ -32,10 +32,10 @@ pub struct NavEvalArgs {
     recognition: RecognitionArgs,
     #[command(flatten)]
     rules: LoopArgs,
-    /// Fire the simulated robot's sonar and steer round what it hears
-    /// (see `navigate --help`).
+    /// Drive blind: do not fire the simulated robot's sonar (see
+    /// `navigate --help`).
     #[arg(long)]
-    sonar: bool,
+    no_sonar: bool,
     /// Print the row as JSON (with every run under "details") instead of text.
     #[arg(long)]
     json: bool,
@@ -52,7 +52,7 @@ pub fn run(args: NavEvalArgs) -> Result<()> {
         seed: args.seed,
         world: args.world.clone(),
         config: args.rules.config(args.homing),
-        sonar: args.sonar,
+        sonar: !args.no_sonar,
         ..NavEvalOptions::default()
     };
     let (runs, row) = site.evaluate(&options, |r| eprintln!("{} {r}", site.world.name))?;
@@ -71,7 +71,7 @@ pub fn run(args: NavEvalArgs) -> Result<()> {
             row.p90_final_m,
             row.median_path_ratio
         );
-        if args.sonar {
+        if !args.no_sonar {
             println!("  sonar: {} detours", row.detours);
         }
         println!("  {} drives against an obstacle", row.contacts);

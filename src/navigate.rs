@@ -104,12 +104,13 @@ pub struct NavigateArgs {
     /// robot's time.
     #[arg(long, value_name = "ADDR", num_args = 0..=1, default_missing_value = DEFAULT_LIVE)]
     live: Option<String>,
-    /// Fire the robot's sonar ring (the simulated robot's and the Pioneer
-    /// simulator's hear the world's walls and boxes) and steer each homing
-    /// step round what it hears: slow down, stop short of an echo, take the
-    /// free direction nearest the homing one.
+    /// Drive blind: do not fire the robot's sonar ring. By default it
+    /// fires (the simulated robot's and the Pioneer simulator's hear the
+    /// world's walls and boxes) and each homing step is steered round what
+    /// it hears: slow down, stop short of an echo, take the free direction
+    /// nearest the homing one. Without it only a contact stops a drive.
     #[arg(long)]
-    sonar: bool,
+    no_sonar: bool,
     /// Print the summary as JSON instead of text.
     #[arg(long)]
     json: bool,
@@ -264,7 +265,7 @@ pub fn run(args: NavigateArgs) -> Result<()> {
             record: args.record.clone(),
             live: args.live.clone(),
         },
-        sonar: args.sonar,
+        sonar: !args.no_sonar,
     };
     let runtime = tokio::runtime::Builder::new_multi_thread()
         .worker_threads(2)

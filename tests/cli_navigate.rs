@@ -245,7 +245,10 @@ fn eval_navigate_reports_its_runs_and_their_causes() {
         for k in ["median_final_m", "p90_final_m", "median_path_ratio"] {
             assert!(row[k].as_f64().unwrap().is_finite(), "{k}");
         }
+        assert!(d["recoveries"].is_object(), "{d}");
     }
+    // The sonar is on by default: every step says what it made of it.
+    assert!(row["detours"].is_u64() && row["recoveries"].is_object());
     // The lines on stderr name each run.
     let err = String::from_utf8_lossy(&out.stderr);
     assert_eq!(
@@ -254,4 +257,13 @@ fn eval_navigate_reports_its_runs_and_their_causes() {
         "{err}"
     );
     one_line_error(&["eval", "navigate", "--map", MAP, "--runs", "0"], "--runs");
+    // Blind and without recovery, as the loop was before issue 17's item 6:
+    // the same pairs, no recovery tried.
+    let mut blind = args.to_vec();
+    blind.extend(["--no-sonar", "--no-recovery"]);
+    let out = cataglyph(&blind);
+    ok(&out);
+    let row: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(row["detours"], 0);
+    assert_eq!(row["recoveries"], serde_json::json!({}));
 }

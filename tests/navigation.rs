@@ -144,6 +144,22 @@ fn simulate(
     simulate_with(lab, start, goal, config, SimNoise::default(), seed)
 }
 
+/// [`simulate`] on a robot that drives blind: no sonar, only a contact
+/// stops a drive.
+fn simulate_blind(
+    lab: &Lab,
+    start: Pose2,
+    goal: PlaceId,
+    config: NavConfig,
+    seed: u64,
+) -> (Result<NavReport, NavError>, NavReport, SimRobot) {
+    let job = Job {
+        sonar: false,
+        ..sim_job(start, goal, config, SimNoise::default(), seed)
+    };
+    run_job(lab, &job)
+}
+
 /// [`simulate`] with the simulated robot's noise and compass faults.
 fn simulate_with(
     lab: &Lab,
@@ -153,16 +169,20 @@ fn simulate_with(
     noise: SimNoise,
     seed: u64,
 ) -> (Result<NavReport, NavError>, NavReport, SimRobot) {
-    // The simulated robot as `cataglyph navigate` makes it: the default
-    // odometry and compass noise (with `noise`'s faults), seeded.
-    let job = Job {
+    run_job(lab, &sim_job(start, goal, config, noise, seed))
+}
+
+/// The simulated robot as `cataglyph navigate` makes it: the default
+/// odometry and compass noise (with `noise`'s faults), seeded, from
+/// `start` to `goal` with `config`.
+fn sim_job(start: Pose2, goal: PlaceId, config: NavConfig, noise: SimNoise, seed: u64) -> Job {
+    Job {
         config,
         start: Some(start),
         noise,
         seed,
         ..Job::new(goal)
-    };
-    run_job(lab, &job)
+    }
 }
 
 impl Lab {
@@ -186,25 +206,40 @@ fn pairs(lab: &Lab, n: usize) -> Vec<(Pose2, PlaceId, PlaceId)> {
     lab.site().pairs(n, PAIRS).unwrap()
 }
 
-/// Ten seeded navigations in `lab` with `signal`: the goals reached within
-/// 0.3 m.
+/// Ten seeded navigations in `lab` with `signal`, as the homing signals were
+/// measured (docs/evaluation.md): the loop without recovery, on a robot
+/// without sonar; the goals reached within 0.3 m.
 fn evaluate(lab: &Lab, signal: HomingSignal) -> usize {
-    let config = NavConfig {
+    evaluate_with(
+        lab,
+        &signal.to_string(),
+        measured(signal),
+        &SimNoise::default(),
+    )
+}
+
+/// The loop as the homing signals and the heading sources were measured:
+/// `signal`, nothing tried to recover (the blind robot of
+/// [`evaluate_with`]).
+fn measured(signal: HomingSignal) -> NavConfig {
+    NavConfig {
         signal,
+        recovery: Recoveries::none(),
         ..NavConfig::default()
-    };
-    evaluate_with(lab, &signal.to_string(), config, &SimNoise::default())
+    }
 }
 
 /// Ten seeded navigations of the navigation benchmark
 /// ([`Site::evaluate`]) in `lab` with `config` on a robot with `noise`
-/// (`label` names them in the output): the goals reached within 0.3 m.
+/// and without sonar (`label` names them in the output): the goals reached
+/// within 0.3 m.
 fn evaluate_with(lab: &Lab, label: &str, config: NavConfig, noise: &SimNoise) -> usize {
     let options = NavEvalOptions {
         runs: 10,
         seed: PAIRS,
         config,
         noise: noise.clone(),
+        sonar: false,
         ..NavEvalOptions::default()
     };
     let (runs, row) = lab
@@ -225,10 +260,18 @@ fn evaluate_with(lab: &Lab, label: &str, config: NavConfig, noise: &SimNoise) ->
     row.reached
 }
 
+/// The navigation test: the ten pairs with the loop's and the robot's
+/// defaults (the sonar, the recoveries).
 #[test]
 fn ten_random_navigations_in_the_robot_lab() {
-    let reached = evaluate(&lab(), HomingSignal::Essential);
-    assert!(reached >= 9, "{reached} of 10 within 0.3 m of the goal");
+    let options = NavEvalOptions {
+        runs: 10,
+        seed: PAIRS,
+        ..NavEvalOptions::default()
+    };
+    let row = benchmark(&lab(), options, "default");
+    assert!(row.reached >= 9, "{row:?}");
+    assert_eq!(row.contacts, 0, "{row:?}");
 }
 
 /// Every signal on the ten pairs of one world: the matched ALV must reach
@@ -292,11 +335,12 @@ fn without_a_compass_in_the_robot_lab() {
     let lab = eight_point(lab());
     let none = faulty("absent");
     let run = |signal: HomingSignal| {
-        let config = NavConfig {
-            signal,
-            ..NavConfig::default()
-        };
-        evaluate_with(&lab, &format!("{signal} no-compass"), config, &none)
+        evaluate_with(
+            &lab,
+            &format!("{signal} no-compass"),
+            measured(signal),
+            &none,
+        )
     };
     let essential = run(HomingSignal::Essential);
     let matched = run(HomingSignal::AlvMatched);
@@ -321,9 +365,8 @@ fn with_a_disturbed_compass_in_the_robot_lab() {
     let field = faulty("field:40");
     let run = |signal: HomingSignal, mode: HeadingMode| {
         let config = NavConfig {
-            signal,
             heading: Some(mode),
-            ..NavConfig::default()
+            ..measured(signal)
         };
         evaluate_with(
             &lab,
@@ -477,25 +520,17 @@ fn through_the_p2os_driver_over_a_pseudo_terminal() {
     handle.stop();
 }
 
-/// Issue 17's benchmark on both bundled maps with the default signal:
-/// twenty seeded pairs each (`cataglyph eval navigate --runs 20 --seed 1`),
-/// at least 19 reached within 0.3 m, every miss with its cause.
+/// Issue 17's benchmark on both bundled maps with the defaults (the
+/// essential signal, the sonar, the recoveries): twenty seeded pairs each
+/// (`cataglyph eval navigate --runs 20 --seed 1`), at least 19 reached
+/// within 0.3 m, no drive against an obstacle, every miss with its cause.
 #[test]
 #[ignore = "a measurement for docs/evaluation.md (about 15 minutes); make eval-navigation"]
 fn twenty_navigations_on_each_bundled_map() {
     for lab in [lab(), square_room()] {
-        let options = NavEvalOptions {
-            runs: 20,
-            seed: 1,
-            ..NavEvalOptions::default()
-        };
-        let (runs, row) = lab
-            .site()
-            .evaluate(&options, |r| println!("{} {r}", lab.world.name))
-            .unwrap();
-        println!("{}", serde_json::to_string(&row).unwrap());
+        let row = twenty(&lab, NavEvalOptions::default(), "default");
         assert!(row.reached >= 19, "{row:?}");
-        assert!(runs.iter().all(|r| r.reached == r.cause.is_none()));
+        assert_eq!(row.contacts, 0, "{row:?}");
     }
 }
 
@@ -631,34 +666,22 @@ fn office(world: &str) -> Lab {
     room("office", world)
 }
 
-/// Issue 17's sonar, measured: twenty runs of seed 1 with the sonar on, on
-/// both bundled maps and in the changed office (boxes moved, a box dropped
-/// on a leg, the map from the original): no drive ever ends against an
-/// obstacle, and the goals are reached as the issue asks (19 of 20 on the
-/// bundled maps, 17 of 20 in a changed world).
+/// Issue 17's sonar, measured: twenty runs of seed 1 with the sonar on in
+/// the changed office (boxes moved, a box dropped on a leg, the map from
+/// the original): no drive ever ends against an obstacle, and the goals are
+/// reached as the issue asks (17 of 20 in a changed world). The bundled
+/// maps run with the sonar in `twenty_navigations_on_each_bundled_map`.
 #[test]
-#[ignore = "a measurement for docs/evaluation.md (about 10 minutes); make eval-navigation"]
+#[ignore = "a measurement for docs/evaluation.md (about 5 minutes); make eval-navigation"]
 fn twenty_navigations_with_the_sonar() {
-    for (lab, least) in [
-        (lab(), 19),
-        (square_room(), 19),
-        (office("office-changed"), 17),
-    ] {
-        let options = NavEvalOptions {
-            runs: 20,
-            seed: 1,
-            sonar: true,
-            ..NavEvalOptions::default()
-        };
-        let (_, row) = lab
-            .site()
-            .evaluate(&options, |r| println!("{} sonar {r}", lab.world.name))
-            .unwrap();
-        println!("{}", serde_json::to_string(&row).unwrap());
-        assert_eq!(row.contacts, 0, "{row:?}");
-        assert!(row.detours > 0, "{row:?}");
-        assert!(row.reached >= least, "{row:?}");
-    }
+    let options = NavEvalOptions {
+        sonar: true,
+        ..NavEvalOptions::default()
+    };
+    let row = twenty(&office("office-changed"), options, "sonar");
+    assert_eq!(row.contacts, 0, "{row:?}");
+    assert!(row.detours > 0, "{row:?}");
+    assert!(row.reached >= 17, "{row:?}");
 }
 
 /// Issue 17's run in the lab (1_7 to 3_5, seed 109): the straight leg from
@@ -749,8 +772,8 @@ fn with_the_sonar_a_box_dropped_on_a_leg_is_driven_round() {
 }
 
 /// The square room's 3_0 and 4_0 are closer to the desk than the robot's
-/// radius. Homing to 4_0 (eval navigate's run 3 of seed 1), the legs to them
-/// are blocked: the loop steps aside, tries the edges blocked once again
+/// radius. Homing to 4_0 (eval navigate's run 3 of seed 1) blind (without
+/// the sonar), the legs to them are blocked: the loop steps aside, tries the edges blocked once again
 /// when no path is left, approaches from other neighbours, and stops at rest
 /// with the cause in its error; no edge is blocked more often than once and
 /// once per retry.
@@ -759,7 +782,7 @@ fn an_unreachable_goal_stops_the_robot_with_the_cause() {
     let room = square_room();
     let goal = room.session.resolve("4_0").unwrap();
     let start = Pose2::new(2.0790, 1.9166, (-55.831f64).to_radians());
-    let (result, report, robot) = simulate(&room, start, goal, NavConfig::default(), 3);
+    let (result, report, robot) = simulate_blind(&room, start, goal, NavConfig::default(), 3);
     let error = result.expect_err("4_0 cannot be reached");
     assert!(robot.is_stopped());
     assert!(
@@ -828,9 +851,10 @@ fn a_blind_robot_stops_without_driving() {
 
 /// The other half of the lab, behind the desks: no place of the map is
 /// near, and what the robot sees matches no signature well enough to home.
-/// Without recovery it tries the places it believed near, stays near its
-/// start and stops lost; with it, it steps aside from the desk it drives
-/// into, reaches a place and from there the goal.
+/// Driving blind (no sonar) and without recovery it tries the places it
+/// believed near, stays near its start and stops lost; with recovery, it
+/// steps aside from the desk it drives into, reaches a place and from
+/// there the goal.
 #[test]
 fn a_robot_off_the_map_stops_or_recovers() {
     let lab = lab();
@@ -840,13 +864,13 @@ fn a_robot_off_the_map_stops_or_recovers() {
         recovery: Recoveries::none(),
         ..NavConfig::default()
     };
-    let (result, report, robot) = simulate(&lab, start, goal, plain, 3);
+    let (result, report, robot) = simulate_blind(&lab, start, goal, plain, 3);
     let e = result.unwrap_err();
     assert!(matches!(e, NavError::Lost(_)), "{e}");
     assert!(robot.is_stopped() && !report.reached);
     let end = robot.truth();
     assert!((end.x - start.x).hypot(end.y - start.y) < 1.5);
-    let (result, report, robot) = simulate(&lab, start, goal, NavConfig::default(), 3);
+    let (result, report, robot) = simulate_blind(&lab, start, goal, NavConfig::default(), 3);
     let (end, g) = (robot.truth(), lab.pose("3_8"));
     assert!(
         result.is_ok() && (end.x - g.x).hypot(end.y - g.y) <= 0.3,
@@ -957,6 +981,12 @@ fn twenty(lab: &Lab, options: NavEvalOptions, label: &str) -> NavEvalRow {
         seed: 1,
         ..options
     };
+    benchmark(lab, options, label)
+}
+
+/// The runs of `options` in `lab` (labelled `label` in the output): the
+/// row, with every miss's cause given.
+fn benchmark(lab: &Lab, options: NavEvalOptions, label: &str) -> NavEvalRow {
     let (runs, row) = lab
         .site()
         .evaluate(&options, |r| println!("{} {label} {r}", lab.world.name))
@@ -1003,12 +1033,16 @@ fn twenty_navigations_in_each_harder_room() {
         ("office", 18, 19),
     ]) {
         let world = lab.world.name.clone();
-        let reached = twenty(&lab, NavEvalOptions::default(), "default").reached;
+        let blind = NavEvalOptions {
+            sonar: false,
+            ..NavEvalOptions::default()
+        };
+        let reached = twenty(&lab, blind.clone(), "default").reached;
         assert!(reached >= least, "{world}: {reached} of 20 reached");
         if world.starts_with("tiled-hall") {
             let options = NavEvalOptions {
                 config: before,
-                ..NavEvalOptions::default()
+                ..blind
             };
             let reached_before = twenty(&lab, options, "median-no-gate").reached;
             assert!(
@@ -1019,18 +1053,19 @@ fn twenty_navigations_in_each_harder_room() {
     }
 }
 
-/// The same rooms with the sonar on: no drive ends against an obstacle, and
-/// the goals are reached at least as often as docs/evaluation.md reports
-/// (the issue's 19 and 17 of 20 are met in the plain room, the tiled hall
-/// and the office; not in the changed plain room, the box yard and the
-/// changed box yard).
+/// The same rooms with the sonar on (the default): no drive ends against an
+/// obstacle, and the goals are reached at least as often as
+/// docs/evaluation.md reports (the issue's 19 and 17 of 20 are met in the
+/// plain room, the tiled hall, the office and their changed variants; not
+/// in the box yard, whose middle place is wedged between its blocks, and
+/// the changed box yard, whose light leaves too little to match).
 #[test]
 #[ignore = "a measurement for docs/evaluation.md (about 45 minutes); make eval-navigation"]
 fn twenty_navigations_in_each_harder_room_with_the_sonar() {
     for (lab, least) in harder_rooms([
-        ("plain-room", 20, 11),
-        ("tiled-hall", 20, 17),
-        ("box-yard", 17, 2),
+        ("plain-room", 20, 17),
+        ("tiled-hall", 20, 18),
+        ("box-yard", 18, 3),
         ("office", 20, 20),
     ]) {
         let options = NavEvalOptions {

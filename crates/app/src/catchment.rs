@@ -208,6 +208,8 @@ fn home_once(
         },
         start: Some(start),
         seed,
+        // The signal alone: no sonar steers it round what it hears.
+        sonar: false,
         ..Job::new(place)
     };
     let robot = session.sim_robot(world, &job)?;

@@ -159,7 +159,8 @@ pub struct NavEvalOptions {
     pub config: NavConfig,
     /// The simulated robot's noise.
     pub noise: SimNoise,
-    /// Fire the simulated robot's sonar and avoid by it ([`Job::sonar`]).
+    /// Fire the simulated robot's sonar and avoid by it ([`Job::sonar`];
+    /// on by default).
     pub sonar: bool,
 }
 
@@ -173,7 +174,7 @@ impl Default for NavEvalOptions {
             world: None,
             config: NavConfig::default(),
             noise: SimNoise::default(),
-            sonar: false,
+            sonar: true,
         }
     }
 }

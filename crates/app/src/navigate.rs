@@ -162,7 +162,8 @@ pub struct Job {
     pub log: LogSpec,
     /// Fire the sonar ring (the simulated robot's, the Pioneer simulator's
     /// hearing the world, the robot's) so that the loop avoids what it
-    /// hears ([`NavConfig::avoid`]); off by default.
+    /// hears ([`NavConfig::avoid`]); on by default (`false` drives blind,
+    /// stopped by contact only).
     pub sonar: bool,
 }
 
@@ -180,7 +181,7 @@ impl Job {
             noise: SimNoise::default(),
             seed: 1,
             log: LogSpec::default(),
-            sonar: false,
+            sonar: true,
         }
     }
 }

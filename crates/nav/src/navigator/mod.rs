@@ -5,7 +5,8 @@
 //!
 //! States (see `docs/architecture.md`):
 //! - **Localise**: a panorama with descriptors against every signature. No
-//!   hypothesis: the robot is lost and stops. Otherwise, unless the robot
+//!   hypothesis: the robot moves and localises again (a few times; see
+//!   **Recover**), then it is lost and stops. Otherwise, unless the robot
 //!   clearly stands at the best place, it homes there first and checks the
 //!   match there (the paper's strategy for ambiguous results). A place that
 //!   a leg failed to reach is not chosen again until the robot has arrived
@@ -24,6 +25,12 @@
 //!   neighbours: the place itself must win. Another place winning, no match,
 //!   a blocked drive or an exhausted step budget: the edge is blocked, the
 //!   robot localises again and replans.
+//! - **Recover** ([`Recoveries`], each a [`NavEvent::Recovery`]): a blocked
+//!   drive steps aside and the leg goes on; the sonar backs off; no match
+//!   moves the robot and localises again; no path left retries the edges
+//!   blocked once; after a failed leg a goal in view is homed to directly;
+//!   the goal's leg takes the signal's arrival in its last metre when no
+//!   signature matches there.
 //!
 //! Every way out of [`Navigator::navigate`] stops the robot first.
 
