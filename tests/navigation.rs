@@ -639,7 +639,11 @@ fn with_the_sonar_a_robot_in_a_pocket_backs_off() {
 /// MSER, every place standable), opened in `world` (the room or its
 /// changed variant).
 fn room(name: &str, world: &str) -> Lab {
-    let dir = common::temp(&format!("navigation-{name}"));
+    // A folder of its own for each room built: tests that build the same
+    // room run side by side in one process.
+    static BUILT: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
+    let k = BUILT.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+    let dir = common::temp(&format!("navigation-{name}-{k}"));
     let grid = dir.join("grid");
     let (_, flags) = common::HARDER_ROOMS
         .iter()
