@@ -258,12 +258,19 @@ fn eval_navigate_reports_its_runs_and_their_causes() {
     );
     one_line_error(&["eval", "navigate", "--map", MAP, "--runs", "0"], "--runs");
     // Blind and without recovery, as the loop was before issue 17's item 6:
-    // the same pairs, no recovery tried.
+    // the same pairs, no recovery tried (a replan round a failed leg, the
+    // loop's own, would still say `other-neighbour`).
     let mut blind = args.to_vec();
     blind.extend(["--no-sonar", "--no-recovery"]);
     let out = cataglyph(&blind);
     ok(&out);
     let row: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     assert_eq!(row["detours"], 0);
-    assert_eq!(row["recoveries"], serde_json::json!({}));
+    let tried: Vec<&String> = row["recoveries"]
+        .as_object()
+        .unwrap()
+        .keys()
+        .filter(|k| *k != "other-neighbour")
+        .collect();
+    assert!(tried.is_empty(), "{tried:?}");
 }

@@ -107,7 +107,9 @@ impl OdometryGate {
 /// What the loop tries before it gives up (each a [`crate::navigator::Recovery`]
 /// event when it is tried). [`Recoveries::none`] is the loop without them:
 /// lost at the first panorama that matches no place, a leg given up at the
-/// first blocked drive, a stop when every path is blocked.
+/// first blocked drive, a stop when every path is blocked. Replanning round
+/// a failed leg is the loop's own: its `other-neighbour` event is said with
+/// or without them.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Recoveries {
     /// A panorama that matches no place: the robot drives back towards the
