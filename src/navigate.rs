@@ -116,7 +116,6 @@ pub struct NavigateArgs {
     json: bool,
 }
 
-/// The robot's camera (the robot only), for `navigate` and `map record`.
 /// How a navigation recognises places (`navigate`, `eval navigate`, `eval
 /// catchment`, `eval compass`).
 #[derive(Args)]
@@ -190,6 +189,7 @@ impl LoopArgs {
     }
 }
 
+/// The robot's camera (the robot only), for `navigate` and `map record`.
 #[derive(Args)]
 pub struct HardwareArgs {
     /// The pan-tilt unit's serial device, tcp://HOST:PORT, or `aux` when it

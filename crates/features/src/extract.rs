@@ -74,6 +74,17 @@ pub enum Photometric {
 }
 
 impl Photometric {
+    /// Both, as named on the command line.
+    pub const ALL: [Photometric; 2] = [Self::Linear, Self::Log];
+
+    /// The name on the command line.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Linear => "linear",
+            Self::Log => "log",
+        }
+    }
+
     /// The offset `c` of [`Photometric::Log`], in grey levels: below it the
     /// map is nearly linear, so that the few levels of the darkest areas
     /// (and their noise) are not stretched without bound.
@@ -109,22 +120,16 @@ impl Photometric {
 impl std::str::FromStr for Photometric {
     type Err = String;
     fn from_str(s: &str) -> Result<Self, Self::Err> {
-        match s {
-            "linear" => Ok(Self::Linear),
-            "log" => Ok(Self::Log),
-            other => Err(format!(
-                "unknown photometric mapping '{other}': expected linear or log"
-            )),
-        }
+        Self::ALL
+            .into_iter()
+            .find(|p| p.name() == s)
+            .ok_or_else(|| format!("unknown photometric mapping '{s}': expected linear or log"))
     }
 }
 
 impl std::fmt::Display for Photometric {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.write_str(match self {
-            Self::Linear => "linear",
-            Self::Log => "log",
-        })
+        f.write_str(self.name())
     }
 }
 

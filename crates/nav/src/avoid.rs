@@ -228,6 +228,19 @@ impl Guard {
         choose(&self.points(s), wanted, length, &self.cfg)
     }
 
+    /// Of `directions` (robot frame), the one along which a drive from a
+    /// state at rest runs free the farthest (the later of equals); `None`
+    /// when none is given.
+    pub fn freest(&self, s: &BaseState, directions: impl IntoIterator<Item = f64>) -> Option<f64> {
+        let points = self.points(s);
+        let hw = self.cfg.half_width();
+        directions
+            .into_iter()
+            .map(|d| (d, free_run(&points, d, hw)))
+            .max_by(|a, b| a.1.total_cmp(&b.1))
+            .map(|(d, _)| d)
+    }
+
     /// How much farther a drive straight ahead (`backwards`: straight
     /// back) may go from this state before it must stand: the free run,
     /// less the stop gap and less what the speed covered since the oldest

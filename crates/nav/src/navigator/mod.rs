@@ -60,7 +60,7 @@ pub use report::{
 
 use step::{for_leg, AtPlace, Decision, Leg, Move, StableLeg, StepInput};
 
-use crate::avoid::{free_run, Guard, Way};
+use crate::avoid::{Guard, Way};
 use crate::heading::{
     map_fix, visual_fix, Heading, HeadingMode, HeadingNote, HeadingTracker, VisualFix,
 };
@@ -217,8 +217,11 @@ const SIDE_STEP_BACK: f64 = 0.15;
 const SIDE_STEP_BACK_MIN: f64 = 0.05;
 /// ... then this far square to the blocked way, metres.
 const SIDE_STEP: f64 = 0.33;
-/// The farthest a move to localise again drives, metres.
+/// The farthest a move to localise again drives, metres ...
 const RELOCALISE_MOVE: f64 = 0.5;
+/// ... back towards the place the robot last stood at, unless odometry puts
+/// it within this of it, metres.
+const AT_LAST_PLACE: f64 = 0.15;
 
 /// The edges a run blocked, and how often.
 #[derive(Default)]
@@ -375,6 +378,17 @@ impl Run<'_, '_> {
         if let Some(o) = self.observer.as_mut() {
             o.view(&view);
         }
+    }
+
+    /// Says that the loop tried `strategy` on the leg `leg` (to `to`, the
+    /// leg's target or the goal), driving `driven_m` metres for it.
+    fn recovered(&mut self, leg: usize, to: String, strategy: Recovery, driven_m: f64) {
+        self.emit(NavEvent::Recovery {
+            leg,
+            to,
+            strategy,
+            driven_m,
+        });
     }
 
     fn emit(&mut self, event: NavEvent) {
@@ -602,12 +616,12 @@ impl<'m> Navigator<'m> {
                 Err(PlanError::Blocked { .. }) if retries < run.recovery.retry_edges => {
                     retries += 1;
                     edge_blocks.retry(&mut planner)?;
-                    run.emit(NavEvent::Recovery {
-                        leg: run.report.legs.len(),
-                        to: self.name(goal),
-                        strategy: Recovery::RetryEdges,
-                        driven_m: 0.0,
-                    });
+                    run.recovered(
+                        run.report.legs.len(),
+                        self.name(goal),
+                        Recovery::RetryEdges,
+                        0.0,
+                    );
                     continue;
                 }
                 Err(e) => return Err(e.into()),
@@ -620,12 +634,12 @@ impl<'m> Navigator<'m> {
                 let k = route.places.iter().position(|&p| p == place);
                 if let Some(via) = k.filter(|&k| k > 0).map(|k| route.places[k - 1]) {
                     if via != before {
-                        run.emit(NavEvent::Recovery {
-                            leg: run.report.legs.len(),
-                            to: self.name(place),
-                            strategy: Recovery::OtherNeighbour,
-                            driven_m: 0.0,
-                        });
+                        run.recovered(
+                            run.report.legs.len(),
+                            self.name(place),
+                            Recovery::OtherNeighbour,
+                            0.0,
+                        );
                     }
                 }
             }
@@ -704,12 +718,12 @@ impl<'m> Navigator<'m> {
             if run.relocalise_moves < run.recovery.relocalise_moves {
                 run.relocalise_moves += 1;
                 let driven_m = self.move_to_localise(run).await?;
-                run.emit(NavEvent::Recovery {
-                    leg: run.report.legs.len(),
-                    to: self.name(goal),
-                    strategy: Recovery::Relocalise,
+                run.recovered(
+                    run.report.legs.len(),
+                    self.name(goal),
+                    Recovery::Relocalise,
                     driven_m,
-                });
+                );
                 return Ok(None);
             }
             return Err(LostReason::NoMatch {
@@ -744,12 +758,12 @@ impl<'m> Navigator<'m> {
                 .copied()
                 .find(|h| h.place == goal && self.implausible(run, goal).is_none());
             if let Some(h) = in_view {
-                run.emit(NavEvent::Recovery {
-                    leg: run.report.legs.len(),
-                    to: self.name(goal),
-                    strategy: Recovery::GoalInView,
-                    driven_m: 0.0,
-                });
+                run.recovered(
+                    run.report.legs.len(),
+                    self.name(goal),
+                    Recovery::GoalInView,
+                    0.0,
+                );
                 best = h;
             }
         }
@@ -1064,20 +1078,7 @@ impl<'m> Navigator<'m> {
                 blocked = true;
                 break Some("blocked: a drive this way from here was blocked before".into());
             }
-            let outcome = match &run.guard {
-                Some(g) => {
-                    // The ring heard again facing the new way.
-                    g.settle(run.robot.base, &self.config.drive).await?;
-                    drive_guarded(
-                        run.robot.base,
-                        distance,
-                        &self.config.drive,
-                        Some(g.as_ref()),
-                    )
-                    .await?
-                }
-                None => drive(run.robot.base, distance, &self.config.drive).await?,
-            };
+            let outcome = self.drive_watched(run, distance).await?;
             steps += 1;
             let driven = outcome.driven();
             let sonar = sonar.map(|mut s| {
@@ -1147,12 +1148,7 @@ impl<'m> Navigator<'m> {
         };
         let (end, failure) = match end {
             LegEnd::Failed if arrival.goal && arrived_by.is_some() && self.last_metre(run, to) => {
-                run.emit(NavEvent::Recovery {
-                    leg,
-                    to: target.name.clone(),
-                    strategy: Recovery::LastMetre,
-                    driven_m: 0.0,
-                });
+                run.recovered(leg, target.name.clone(), Recovery::LastMetre, 0.0);
                 (LegEnd::Arrived, None)
             }
             end => (end, failure),
@@ -1235,12 +1231,7 @@ impl<'m> Navigator<'m> {
         let outcome =
             drive_guarded(run.robot.base, -BACK_OFF, &self.config.drive, Some(guard)).await?;
         let driven_m = outcome.driven();
-        run.emit(NavEvent::Recovery {
-            leg,
-            to: to.to_string(),
-            strategy: Recovery::BackOff,
-            driven_m,
-        });
+        run.recovered(leg, to.to_string(), Recovery::BackOff, driven_m);
         let backed =
             !matches!(outcome, DriveOutcome::Blocked(_)) && driven_m >= OBSTRUCTED_IN_PLACE;
         *tries += u32::from(backed);
@@ -1265,8 +1256,19 @@ impl<'m> Navigator<'m> {
         way: f64,
         distance: f64,
     ) -> Result<DriveOutcome, NavError> {
+        turn(run.robot.base, way, &self.config.drive).await?;
+        self.drive_watched(run, distance).await
+    }
+
+    /// Drives `distance` metres the way the robot faces (negative:
+    /// backwards): with the sonar, after the ring was heard again facing
+    /// that way, guarded by it; without, blind.
+    async fn drive_watched(
+        &self,
+        run: &Run<'_, '_>,
+        distance: f64,
+    ) -> Result<DriveOutcome, NavError> {
         let drive_cfg = &self.config.drive;
-        turn(run.robot.base, way, drive_cfg).await?;
         match &run.guard {
             Some(g) => {
                 g.settle(run.robot.base, drive_cfg).await?;
@@ -1298,24 +1300,19 @@ impl<'m> Navigator<'m> {
         let side = match run.guard.clone() {
             Some(g) => {
                 let rest = g.settle(run.robot.base, &self.config.drive).await?;
-                let points = g.points(&rest);
-                let free = |d: f64| free_run(&points, d, g.config().half_width());
-                if free(FRAC_PI_2) >= free(-FRAC_PI_2) {
-                    FRAC_PI_2
-                } else {
-                    -FRAC_PI_2
-                }
+                g.freest(&rest, [-FRAC_PI_2, FRAC_PI_2])
+                    .unwrap_or(FRAC_PI_2)
             }
             None if run.rng.gen_bool(0.5) => FRAC_PI_2,
             None => -FRAC_PI_2,
         };
         let stepped = self.drive_way(run, side, SIDE_STEP).await?.driven();
-        run.emit(NavEvent::Recovery {
+        run.recovered(
             leg,
-            to: to.to_string(),
-            strategy: Recovery::SideStep,
-            driven_m: backed.abs() + stepped.abs(),
-        });
+            to.to_string(),
+            Recovery::SideStep,
+            backed.abs() + stepped.abs(),
+        );
         Ok(true)
     }
 
@@ -1331,7 +1328,7 @@ impl<'m> Navigator<'m> {
             (Some(r), Some(p)) => {
                 let (dx, dy) = (p.x - r.at[0], p.y - r.at[1]);
                 let d = dx.hypot(dy);
-                (d > SIDE_STEP_BACK).then(|| (wrap_pi(dy.atan2(dx) - heading), d))
+                (d > AT_LAST_PLACE).then(|| (wrap_pi(dy.atan2(dx) - heading), d))
             }
             _ => None,
         };
@@ -1339,11 +1336,11 @@ impl<'m> Navigator<'m> {
             (Some((way, d)), _) => (way, d.min(RELOCALISE_MOVE)),
             (None, Some(g)) => {
                 let rest = g.settle(run.robot.base, &self.config.drive).await?;
-                let points = g.points(&rest);
-                let free = |d: f64| free_run(&points, d, g.config().half_width());
-                let way = (0..12)
-                    .map(|k| wrap_pi(f64::from(k) * std::f64::consts::PI / 6.0))
-                    .max_by(|a, b| free(*a).total_cmp(&free(*b)))
+                let way = g
+                    .freest(
+                        &rest,
+                        (0..12).map(|k| wrap_pi(f64::from(k) * std::f64::consts::PI / 6.0)),
+                    )
                     .unwrap_or(0.0);
                 (way, RELOCALISE_MOVE)
             }
