@@ -24,8 +24,8 @@ pub struct FeaturesArgs {
     /// mser or dog.
     #[arg(long, default_value = "mser")]
     detector: DetectorKind,
-    /// The grey levels the detector sees: linear (the paper's) or log (see
-    /// `map build --photometric`).
+    /// The grey levels the detector sees: linear (the paper's), log or local
+    /// (see `map build --photometric`).
     #[arg(long, default_value = "linear")]
     photometric: Photometric,
     /// Print JSON instead of a summary.

@@ -89,9 +89,11 @@ pub struct BuildArgs {
     #[arg(long, default_value = "radial")]
     orientation: RegionOrientation,
     /// The grey levels the detector and the descriptors see: linear (the
-    /// paper's) or log (a light that dims or brightens a surface by a factor
-    /// becomes an offset, which MSER and SIFT do not see). Stored with the
-    /// map: its live panoramas are mapped the same way.
+    /// paper's), log (a light that dims or brightens a surface by a factor
+    /// becomes an offset, which MSER and SIFT do not see) or local (each
+    /// level against the mean of the levels round it, in log: the factor
+    /// cancels inside a surface however dark it is). Stored with the map: its
+    /// live panoramas are mapped the same way.
     #[arg(long, default_value = "linear")]
     photometric: Photometric,
     /// Worker threads for the feature extraction (default: all cores).

@@ -267,26 +267,31 @@ fn build_makes_a_map_of_a_rendered_grid() {
     .unwrap();
     assert!(extractor(&plain).get("photometric").is_none(), "{plain}");
 
-    // Log grey levels: stored with the extractor, and a panorama of the
-    // grid localised with them at its own place.
-    let log = dir.join("log.sqlite");
-    ok(&build(&log, &["--photometric", "log"]));
-    let v: serde_json::Value = serde_json::from_slice(
-        &cataglyph(&["map", "info", log.to_str().unwrap(), "--json"]).stdout,
-    )
-    .unwrap();
-    assert_eq!(extractor(&v)["photometric"], "log", "{v}");
-    let found = cataglyph(&[
-        "localize",
-        "--map",
-        log.to_str().unwrap(),
-        "--panorama",
-        grid.join("1_1.png").to_str().unwrap(),
-        "--json",
-    ]);
-    ok(&found);
-    let found: serde_json::Value = serde_json::from_slice(&found.stdout).unwrap();
-    assert_eq!(found["hypotheses"][0]["name"], "1_1", "{found}");
+    // Log and local grey levels: stored with the extractor, and a panorama
+    // of the grid localised with them at its own place.
+    for photometric in ["log", "local"] {
+        let mapped = dir.join(format!("{photometric}.sqlite"));
+        ok(&build(&mapped, &["--photometric", photometric]));
+        let v: serde_json::Value = serde_json::from_slice(
+            &cataglyph(&["map", "info", mapped.to_str().unwrap(), "--json"]).stdout,
+        )
+        .unwrap();
+        assert_eq!(extractor(&v)["photometric"], photometric, "{v}");
+        let found = cataglyph(&[
+            "localize",
+            "--map",
+            mapped.to_str().unwrap(),
+            "--panorama",
+            grid.join("1_1.png").to_str().unwrap(),
+            "--json",
+        ]);
+        ok(&found);
+        let found: serde_json::Value = serde_json::from_slice(&found.stdout).unwrap();
+        assert_eq!(
+            found["hypotheses"][0]["name"], "1_1",
+            "{photometric}: {found}"
+        );
+    }
 
     // Bad input: one line each, and no map left behind.
     let no_poses = dir.join("no-poses");
@@ -335,7 +340,7 @@ fn build_makes_a_map_of_a_rendered_grid() {
                 "--photometric",
                 "gamma",
             ],
-            "expected linear or log",
+            "expected linear, log or local",
         ),
         (
             vec![

@@ -1,9 +1,9 @@
 //! MSER and DoG+SIFT on a real 2048 x 512 panorama (`panoramas/grossmugl`),
 //! OpenCV called directly beside the wrapper on the same image, so that the
 //! wrapper's cost (circular padding at the seam, conversion to features) shows as
-//! a ratio.
+//! a ratio; and the grey-level mappings of `Photometric` on the same image.
 use cataglyph_core::geometry::{Columns, ImageGeometry};
-use cataglyph_features::{load_gray, DetectorKind, Extractor};
+use cataglyph_features::{load_gray, DetectorKind, Extractor, Photometric};
 use criterion::{black_box, criterion_group, criterion_main, Criterion};
 use opencv::core::{KeyPoint, Mat, Point, Rect, Vector};
 use opencv::features2d::{MSER, SIFT};
@@ -64,6 +64,13 @@ fn bench(c: &mut Criterion) {
     g.bench_function("dog_sift_cataglyph", |b| {
         b.iter(|| dog.features(black_box(&img), &geometry).unwrap().len())
     });
+    // The grey-level mappings alone (what `--photometric` adds before a
+    // detector).
+    for p in [Photometric::Log, Photometric::Local] {
+        g.bench_function(format!("photometric_{p}"), |b| {
+            b.iter(|| black_box(p.apply(black_box(&img), true)).width())
+        });
+    }
     let mser_sift = Extractor::new(DetectorKind::Mser);
     g.bench_function("mser_sift_cataglyph", |b| {
         b.iter(|| {

@@ -8,7 +8,7 @@ use serde::{Deserialize, Serialize};
 use cataglyph_core::Gray;
 
 use crate::image::{gray_to_mat, padded_circularly};
-use crate::{Detector, DetectorKind, FeatureError, Region, Selection};
+use crate::{Detector, DetectorKind, FeatureError, Photometric, Region, Selection};
 
 /// Finds the features of panoramas: a detector, how far to pad around the seam,
 /// and whether to describe the regions.
@@ -53,84 +53,6 @@ pub enum RegionOrientation {
     /// direction turns along, so the descriptor stays the same.
     #[default]
     Radial,
-}
-
-/// How the grey levels of an image are mapped before detection and
-/// description.
-#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "lowercase")]
-pub enum Photometric {
-    /// As they are: the paper's detectors on the camera's grey levels.
-    #[default]
-    Linear,
-    /// Logarithmic: `v -> 255 ln(1 + v / c) / ln(1 + 255 / c)`, with `c` =
-    /// [`Photometric::LOG_OFFSET`]. A light that multiplies the grey of a
-    /// surface by a factor (dimmer, brighter, or from another side, one
-    /// factor per face) becomes an offset, and an MSER region inside the
-    /// surface, its stability and its gradients (the SIFT descriptor) do not
-    /// change with an offset. Bright levels are compressed, so fewer regions
-    /// pass MSER's stability in bright areas and more in dark ones.
-    Log,
-}
-
-impl Photometric {
-    /// Both, as named on the command line.
-    pub const ALL: [Photometric; 2] = [Self::Linear, Self::Log];
-
-    /// The name on the command line.
-    pub fn name(self) -> &'static str {
-        match self {
-            Self::Linear => "linear",
-            Self::Log => "log",
-        }
-    }
-
-    /// The offset `c` of [`Photometric::Log`], in grey levels: below it the
-    /// map is nearly linear, so that the few levels of the darkest areas
-    /// (and their noise) are not stretched without bound.
-    pub const LOG_OFFSET: f64 = 16.0;
-
-    /// Whether the levels are left as they are.
-    pub fn is_linear(&self) -> bool {
-        *self == Self::Linear
-    }
-
-    /// The level that `v` is mapped to.
-    pub fn level(self, v: u8) -> u8 {
-        match self {
-            Self::Linear => v,
-            Self::Log => {
-                let c = Self::LOG_OFFSET;
-                let y = 255.0 * (f64::from(v) / c).ln_1p() / (255.0 / c).ln_1p();
-                y.round().clamp(0.0, 255.0) as u8
-            }
-        }
-    }
-
-    /// `img` with its levels mapped (borrowed unchanged when linear).
-    pub fn apply<'a>(self, img: &'a Gray) -> std::borrow::Cow<'a, Gray> {
-        if self == Self::Linear {
-            return std::borrow::Cow::Borrowed(img);
-        }
-        let table: [u8; 256] = std::array::from_fn(|v| self.level(v as u8));
-        std::borrow::Cow::Owned(img.mapped(&table))
-    }
-}
-
-impl std::str::FromStr for Photometric {
-    type Err = String;
-    fn from_str(s: &str) -> Result<Self, Self::Err> {
-        Self::ALL
-            .into_iter()
-            .find(|p| p.name() == s)
-            .ok_or_else(|| format!("unknown photometric mapping '{s}': expected linear or log"))
-    }
-}
-
-impl std::fmt::Display for Photometric {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.write_str(self.name())
-    }
 }
 
 impl RegionOrientation {
@@ -178,7 +100,11 @@ impl Extractor {
         geometry: &ImageGeometry,
     ) -> Result<Vec<Region>, FeatureError> {
         Ok(self
-            .detect(&self.photometric.apply(img), geometry, Output::Regions)?
+            .detect(
+                &self.photometric.apply(img, wraps(geometry)),
+                geometry,
+                Output::Regions,
+            )?
             .into_iter()
             .map(|(r, _)| r)
             .collect())
@@ -205,7 +131,7 @@ impl Extractor {
         img: &Gray,
         geometry: &ImageGeometry,
     ) -> Result<Vec<(Region, Feature)>, FeatureError> {
-        let img = &*self.photometric.apply(img);
+        let img = &*self.photometric.apply(img, wraps(geometry));
         let located = self
             .detect(
                 img,

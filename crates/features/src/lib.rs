@@ -19,14 +19,16 @@ mod draw;
 mod extract;
 pub mod homing;
 mod image;
+mod photometric;
 pub mod repeatability;
 mod select;
 
 pub use cataglyph_core::Gray;
 pub use detect::{Detector, DetectorKind, DogParams, MserParams, Region};
 pub use draw::draw_regions;
-pub use extract::{Extractor, Photometric, RegionOrientation};
+pub use extract::{Extractor, RegionOrientation};
 pub use image::{gray_to_mat, load_gray};
+pub use photometric::Photometric;
 pub use select::Selection;
 
 /// What can go wrong finding features.
