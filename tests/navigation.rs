@@ -639,26 +639,29 @@ fn with_the_sonar_a_robot_in_a_pocket_backs_off() {
 /// MSER, every place standable), opened in `world` (the room or its
 /// changed variant).
 fn room(name: &str, world: &str) -> Lab {
+    room_built(name, world, &[])
+}
+
+/// [`room`] with `flags` added to its `map build`.
+fn room_built(name: &str, world: &str, flags: &[&str]) -> Lab {
     // A folder of its own for each room built: tests that build the same
     // room run side by side in one process.
     static BUILT: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
     let k = BUILT.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
     let dir = common::temp(&format!("navigation-{name}-{k}"));
     let grid = dir.join("grid");
-    let (_, flags) = common::HARDER_ROOMS
+    let (_, grid_flags) = common::HARDER_ROOMS
         .iter()
         .find(|r| r.0 == name)
         .unwrap_or_else(|| panic!("{name} is not one of the rooms"));
     let mut args = vec!["render", "grid", "--world", name];
-    args.extend(flags);
+    args.extend(grid_flags);
     args.extend(["--strict", "--out", grid.to_str().unwrap()]);
     common::ok(&common::cataglyph(&args));
     let map = dir.join(format!("{name}.sqlite"));
-    common::ok(&common::map_build(
-        &grid,
-        &map,
-        &["--detector", "mser", "--edges", "grid", "--strict"],
-    ));
+    let mut build = vec!["--detector", "mser", "--edges", "grid", "--strict"];
+    build.extend(flags);
+    common::ok(&common::map_build(&grid, &map, &build));
     let mut lab = site(&map);
     lab.world = cataglyph_render::presets::load(world).unwrap();
     lab.scene = Arc::new(cataglyph_app::world::scene_of(&lab.world, None).unwrap());
@@ -1080,6 +1083,28 @@ fn twenty_navigations_in_each_harder_room_with_the_sonar() {
         assert_eq!(row.contacts, 0, "{row:?}");
         assert!(row.reached >= least, "{row:?}");
     }
+}
+
+/// Issue 17's changed light, with the grey levels against the local mean
+/// (`map build --photometric local`): in the changed box yard (light from
+/// another side) twenty runs of seed 1 with the defaults reach at least
+/// four more goals on the room's local map than on its linear one (3 and 9
+/// when measured, `docs/evaluation.md`, "Levels against the local mean").
+#[test]
+#[ignore = "a measurement for docs/evaluation.md (about 16 minutes); make eval-navigation"]
+fn local_levels_reach_more_goals_under_the_changed_light() {
+    let linear = twenty(
+        &room("box-yard", "box-yard-changed"),
+        NavEvalOptions::default(),
+        "linear",
+    );
+    let local = twenty(
+        &room_built("box-yard", "box-yard-changed", &["--photometric", "local"]),
+        NavEvalOptions::default(),
+        "local",
+    );
+    assert!(local.reached >= linear.reached + 4, "{linear:?} {local:?}");
+    assert_eq!(local.contacts, 0, "{local:?}");
 }
 
 /// Issue 17's repeating texture: in the tiled hall the facade, the floor's
