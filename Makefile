@@ -59,7 +59,7 @@ check-maps: build
 # a world on two cores), twenty navigations on each bundled map with and
 # without the sonar (and in the changed office with it), twenty in each of
 # issue 17's rooms and their changed variants (about 35 minutes), the
-# changed box yard on linear and on local grey levels (16 minutes), and the
+# changed box yard on linear and on local grey levels (20 minutes), and the
 # return ratio of every place of the bundled maps (hours). Each test asserts
 # the issue's targets, or the figures docs/evaluation.md reports where they
 # are not met yet.

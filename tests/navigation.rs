@@ -1091,7 +1091,7 @@ fn twenty_navigations_in_each_harder_room_with_the_sonar() {
 /// four more goals on the room's local map than on its linear one (3 and 9
 /// when measured, `docs/evaluation.md`, "Levels against the local mean").
 #[test]
-#[ignore = "a measurement for docs/evaluation.md (about 16 minutes); make eval-navigation"]
+#[ignore = "a measurement for docs/evaluation.md (about 20 minutes); make eval-navigation"]
 fn local_levels_reach_more_goals_under_the_changed_light() {
     let linear = twenty(
         &room("box-yard", "box-yard-changed"),
