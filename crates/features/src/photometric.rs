@@ -79,11 +79,7 @@ impl Photometric {
     pub fn level(self, v: u8) -> Option<u8> {
         match self {
             Self::Linear => Some(v),
-            Self::Log => {
-                let c = Self::LOG_OFFSET;
-                let y = 255.0 * (f64::from(v) / c).ln_1p() / (255.0 / c).ln_1p();
-                Some(y.round().clamp(0.0, 255.0) as u8)
-            }
+            Self::Log => Some(log_level(v)),
             Self::Local => None,
         }
     }
@@ -96,8 +92,7 @@ impl Photometric {
         match self {
             Self::Linear => Cow::Borrowed(img),
             Self::Log => {
-                let table: [u8; 256] =
-                    std::array::from_fn(|v| self.level(v as u8).unwrap_or(v as u8));
+                let table: [u8; 256] = std::array::from_fn(|v| log_level(v as u8));
                 Cow::Owned(img.mapped(&table))
             }
             Self::Local => Cow::Owned(local_contrast(img, wraps)),
@@ -121,6 +116,13 @@ impl std::fmt::Display for Photometric {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.write_str(self.name())
     }
+}
+
+/// The level [`Photometric::Log`] maps `v` to.
+fn log_level(v: u8) -> u8 {
+    let c = Photometric::LOG_OFFSET;
+    let y = 255.0 * (f64::from(v) / c).ln_1p() / (255.0 / c).ln_1p();
+    y.round().clamp(0.0, 255.0) as u8
 }
 
 /// [`Photometric::Local`] of `img`.
