@@ -80,6 +80,12 @@ fn catchment_refuses_bad_input() {
 /// measured with it (2026-12-22), before the navigation's default became
 /// the flat-world model.
 fn return_ratios(map: &str, signals: &str, per_ring: &str) -> Vec<f64> {
+    return_ratios_with(map, signals, per_ring, "eight-point")
+}
+
+/// [`return_ratios`] with the geometry model `model` verifying the
+/// arrivals.
+fn return_ratios_with(map: &str, signals: &str, per_ring: &str, model: &str) -> Vec<f64> {
     let out = cataglyph(&[
         "eval",
         "catchment",
@@ -90,7 +96,7 @@ fn return_ratios(map: &str, signals: &str, per_ring: &str) -> Vec<f64> {
         "--per-ring",
         per_ring,
         "--model",
-        "eight-point",
+        model,
         "--json",
     ]);
     ok(&out);
@@ -118,7 +124,7 @@ fn matched_and_plain(map: &str) -> (f64, f64) {
 }
 
 #[test]
-#[ignore = "a measurement for docs/evaluation.md (about an hour in release); make eval-catchment"]
+#[ignore = "a measurement for docs/evaluation.md (about 30 minutes in release); make eval-catchment"]
 fn return_ratio_in_the_square_room() {
     let (matched, plain) = matched_and_plain("maps/square-room.sqlite");
     assert!(matched >= 0.95, "alv-matched {matched}");
@@ -134,11 +140,33 @@ fn return_ratio_in_the_robot_lab() {
 }
 
 /// Issue 14: the stable ALV returns from more starts than the paper's ALV
-/// in the square room (two starts per ring, 178 on free floor; measured
-/// 2026-12-22: 0.500 against 0.360, docs/evaluation.md).
+/// in the square room (two starts per ring, 167 on free floor round the
+/// bundled map's 18 places; measured 2026-12-22: 0.539 against 0.365,
+/// docs/evaluation.md).
 #[test]
 #[ignore = "a measurement for docs/evaluation.md (about 30 minutes in release); make eval-catchment"]
 fn the_stable_alv_returns_more_often_than_the_alv_in_the_square_room() {
     let r = return_ratios("maps/square-room.sqlite", "alv-stable,alv", "2");
     assert!(r[0] > r[1], "alv-stable {}, alv {}", r[0], r[1]);
+}
+
+/// Issue 14: the matched ALV's return ratio over every place of vardy-lab's
+/// mirror grid (10 x 17 at 0.3 m, 170 places, built as docs/evaluation.md
+/// says), one start per ring (921 on free floor), with the flat-world model
+/// of the navigation's default: at least 0.95 (measured 2026-12-22: 916 of
+/// 921, 0.995).
+#[test]
+#[ignore = "a measurement for docs/evaluation.md (about 20 minutes in release); make eval-catchment"]
+fn return_ratio_in_vardy_lab() {
+    let dir = temp("catchment-vardy");
+    let grid = common::mirror_grid(&dir, 10, 17, 0.3);
+    let map = dir.join("vardy-lab.sqlite");
+    ok(&common::map_build(
+        &grid,
+        &map,
+        &["--detector", "mser", "--edges", "grid"],
+    ));
+    let r = return_ratios_with(map.to_str().unwrap(), "alv-matched", "1", "planar");
+    assert!(r[0] >= 0.95, "alv-matched {}", r[0]);
+    let _ = std::fs::remove_dir_all(&dir);
 }

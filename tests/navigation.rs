@@ -307,7 +307,7 @@ fn every_signal_in_the_robot_lab() {
 #[test]
 #[ignore = "a measurement for docs/evaluation.md (about 15 minutes); make eval-navigation"]
 fn every_signal_in_the_square_room() {
-    every_signal(&eight_point(square_room()), 7);
+    every_signal(&eight_point(square_room()), 8);
 }
 
 /// The homing signals in the corridor (docs/evaluation.md).
@@ -644,24 +644,35 @@ fn room(name: &str, world: &str) -> Lab {
 
 /// [`room`] with `flags` added to its `map build`.
 fn room_built(name: &str, world: &str, flags: &[&str]) -> Lab {
+    let (_, grid_flags) = common::HARDER_ROOMS
+        .iter()
+        .find(|r| r.0 == name)
+        .unwrap_or_else(|| panic!("{name} is not one of the rooms"));
+    let mut render = grid_flags.to_vec();
+    render.push("--strict");
+    let mut build = vec!["--strict"];
+    build.extend(flags);
+    built(name, world, &render, &build)
+}
+
+/// A map of the preset `name` rendered on a grid (`render grid` with
+/// `render`) and built with MSER and grid edges (`map build` with
+/// `build`), opened in `world`.
+fn built(name: &str, world: &str, render: &[&str], build: &[&str]) -> Lab {
     // A folder of its own for each room built: tests that build the same
     // room run side by side in one process.
     static BUILT: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
     let k = BUILT.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
     let dir = common::temp(&format!("navigation-{name}-{k}"));
     let grid = dir.join("grid");
-    let (_, grid_flags) = common::HARDER_ROOMS
-        .iter()
-        .find(|r| r.0 == name)
-        .unwrap_or_else(|| panic!("{name} is not one of the rooms"));
     let mut args = vec!["render", "grid", "--world", name];
-    args.extend(grid_flags);
-    args.extend(["--strict", "--out", grid.to_str().unwrap()]);
+    args.extend(render);
+    args.extend(["--out", grid.to_str().unwrap()]);
     common::ok(&common::cataglyph(&args));
     let map = dir.join(format!("{name}.sqlite"));
-    let mut build = vec!["--detector", "mser", "--edges", "grid", "--strict"];
-    build.extend(flags);
-    common::ok(&common::map_build(&grid, &map, &build));
+    let mut flags = vec!["--detector", "mser", "--edges", "grid"];
+    flags.extend(build);
+    common::ok(&common::map_build(&grid, &map, &flags));
     let mut lab = site(&map);
     lab.world = cataglyph_render::presets::load(world).unwrap();
     lab.scene = Arc::new(cataglyph_app::world::scene_of(&lab.world, None).unwrap());
@@ -778,15 +789,19 @@ fn with_the_sonar_a_box_dropped_on_a_leg_is_driven_round() {
     );
 }
 
-/// The square room's 3_0 and 4_0 are closer to the desk than the robot's
-/// radius. Homing to 4_0 (eval navigate's run 3 of seed 1) blind (without
-/// the sonar), the legs to them are blocked: the loop steps aside, tries the edges blocked once again
+/// The square room's grid with the two places the bundled map leaves out,
+/// 3_0 and 4_0, closer to the desk than the robot's radius (`map build`
+/// warns of them; `maps/README.md`): the map a user gets who builds it
+/// without `--skip-unreachable`, the bundled map as it was before.
+/// Homing to 4_0 (eval navigate's run 3 of seed 1 on that map) blind
+/// (without the sonar), the legs to them are blocked: the loop steps aside, tries the edges blocked once again
 /// when no path is left, approaches from other neighbours, and stops at rest
 /// with the cause in its error; no edge is blocked more often than once and
 /// once per retry.
 #[test]
 fn an_unreachable_goal_stops_the_robot_with_the_cause() {
-    let room = square_room();
+    let grid = common::paper_grid("square-room");
+    let room = built("square-room", "square-room", &grid, &[]);
     let goal = room.session.resolve("4_0").unwrap();
     let start = Pose2::new(2.0790, 1.9166, (-55.831f64).to_radians());
     let (result, report, robot) = simulate_blind(&room, start, goal, NavConfig::default(), 3);
