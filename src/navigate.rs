@@ -161,6 +161,11 @@ pub struct LoopArgs {
     /// from the place.
     #[arg(long)]
     no_home_vector_arrival: bool,
+    /// With `--homing essential`: a step whose geometry does not verify
+    /// takes the paper's ALV step, not a step towards where dead reckoning
+    /// (odometry since the last place stood at) puts the place.
+    #[arg(long)]
+    no_dead_reckoning: bool,
     /// Try nothing before giving up: lost at the first panorama that
     /// matches no place, a leg given up at its first blocked drive, a stop
     /// when every path crosses a blocked edge (by default the loop moves
@@ -179,6 +184,7 @@ impl LoopArgs {
             arrival_rule: self.arrival,
             odometry_gate: (!self.no_odometry_gate).then(OdometryGate::default),
             home_vector_arrival: !self.no_home_vector_arrival,
+            dead_reckoning: !self.no_dead_reckoning,
             recovery: if self.no_recovery {
                 Recoveries::none()
             } else {

@@ -1039,14 +1039,20 @@ fn harder_rooms(least: [(&'static str, usize, usize); 4]) -> impl Iterator<Item 
 /// rule, the odometry gate, the recoveries, no sonar), each at least what
 /// docs/evaluation.md reports; in the tiled hall the median rule without
 /// the gate and without recovery (the loop before) reaches far fewer.
+/// The essential step that nothing verifies is the ALV's, as when these
+/// were measured (before dead reckoning became the default).
 #[test]
 #[ignore = "a measurement for docs/evaluation.md (about 35 minutes); make eval-navigation"]
 fn twenty_navigations_in_each_harder_room() {
+    let measured = NavConfig {
+        dead_reckoning: false,
+        ..NavConfig::default()
+    };
     let before = NavConfig {
         arrival_rule: ArrivalRule::Median,
         odometry_gate: None,
         recovery: Recoveries::none(),
-        ..NavConfig::default()
+        ..measured
     };
     for (lab, least) in harder_rooms([
         ("plain-room", 20, 17),
@@ -1057,6 +1063,7 @@ fn twenty_navigations_in_each_harder_room() {
         let world = lab.world.name.clone();
         let blind = NavEvalOptions {
             sonar: false,
+            config: measured,
             ..NavEvalOptions::default()
         };
         let reached = twenty(&lab, blind.clone(), "default").reached;
@@ -1085,9 +1092,9 @@ fn twenty_navigations_in_each_harder_room() {
 #[ignore = "a measurement for docs/evaluation.md (about 45 minutes); make eval-navigation"]
 fn twenty_navigations_in_each_harder_room_with_the_sonar() {
     for (lab, least) in harder_rooms([
-        ("plain-room", 20, 17),
+        ("plain-room", 20, 20),
         ("tiled-hall", 20, 18),
-        ("box-yard", 18, 3),
+        ("box-yard", 18, 8),
         ("office", 20, 20),
     ]) {
         let options = NavEvalOptions {
@@ -1104,7 +1111,9 @@ fn twenty_navigations_in_each_harder_room_with_the_sonar() {
 /// (`map build --photometric local`): in the changed box yard (light from
 /// another side) twenty runs of seed 1 with the defaults reach at least
 /// four more goals on the room's local map than on its linear one (3 and 9
-/// when measured, `docs/evaluation.md`, "Levels against the local mean").
+/// when measured, `docs/evaluation.md`, "Levels against the local mean";
+/// 8 and 12 since an unverified essential step follows dead reckoning,
+/// "Dead reckoning where nothing verifies").
 #[test]
 #[ignore = "a measurement for docs/evaluation.md (about 20 minutes); make eval-navigation"]
 fn local_levels_reach_more_goals_under_the_changed_light() {

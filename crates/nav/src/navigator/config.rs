@@ -175,6 +175,14 @@ pub struct NavConfig {
     /// robot (on maps whose places have poses); `None` takes the images'
     /// word.
     pub odometry_gate: Option<OdometryGate>,
+    /// With [`HomingSignal::Essential`]: a step whose geometry does not
+    /// verify heads for where dead reckoning puts the place (odometry since
+    /// the last place the robot stood at, against the map's pose of the
+    /// target) and arrives there by odometry, for the confirmation to
+    /// judge; `false` takes the paper's ALV step instead. Without dead
+    /// reckoning (a map without poses, no place stood at since the heading
+    /// was lost or reset) the step is the ALV's either way.
+    pub dead_reckoning: bool,
     /// With [`HomingSignal::AlvStable`]: arrived also when the home vector
     /// is shorter than it is at the arrival step from the place
     /// ([`crate::NavMap::stable_gradient`]); `false`: the verified geometry
@@ -232,6 +240,7 @@ impl Default for NavConfig {
             via_arrival_parallax: 2.5f64.to_radians(),
             arrival_rule: ArrivalRule::default(),
             odometry_gate: Some(OdometryGate::default()),
+            dead_reckoning: true,
             home_vector_arrival: true,
             step: 0.25,
             arrival_step: 0.07,

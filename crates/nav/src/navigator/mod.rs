@@ -58,7 +58,7 @@ pub use report::{
     SonarStep,
 };
 
-use step::{for_leg, AtPlace, Decision, Leg, Move, StableLeg, StepInput};
+use step::{for_leg, AtPlace, DeadReckoning, Decision, Leg, Move, StableLeg, StepInput};
 
 use crate::avoid::{Guard, Way};
 use crate::heading::{
@@ -902,6 +902,10 @@ impl<'m> Navigator<'m> {
                     }),
                     _ => None,
                 },
+                dead_reckoning: self.config.dead_reckoning.then_some(DeadReckoning {
+                    step: self.config.step,
+                    within: arrival.step,
+                }),
             },
         )?;
         let visual = run.heading.mode().uses_images();
@@ -963,11 +967,16 @@ impl<'m> Navigator<'m> {
             run.reckon();
             let bearings: Vec<Bearing> = obs.features.iter().map(|f| f.bearing).collect();
             let current = Snapshot::new(in_band(&bearings, band), heading.value);
+            let reckoned = run
+                .reckoning
+                .zip(self.pose(to))
+                .map(|(r, p)| [p.x - r.at[0], p.y - r.at[1]]);
             let decided = source.step(StepInput {
                 evidence: evidence.as_ref(),
                 current: &current,
                 features: &obs.features,
                 heading: heading.value,
+                reckoned,
                 rng: &mut run.rng,
             })?;
             let Move {
@@ -977,6 +986,7 @@ impl<'m> Navigator<'m> {
                 home_magnitude,
                 parallax,
                 signal,
+                reckoned,
             } = match decided {
                 Decision::Arrived(by) if self.plausible(run, to, Claim::Arrival) => {
                     at_arrival = Some(obs);
@@ -993,7 +1003,7 @@ impl<'m> Navigator<'m> {
                 Decision::Move(m) => m,
             };
             let directed = matches!(kind, None | Some(StepKind::Home));
-            let (mut direction, mut length) = (direction, length);
+            let (mut direction, mut length, mut reckoned) = (direction, length, reckoned);
             if directed {
                 // The signal turned back: the robot passed the place.
                 if previous.is_some_and(|p| angular_difference(direction, p) > FRAC_PI_2) {
@@ -1006,7 +1016,9 @@ impl<'m> Navigator<'m> {
                             break None;
                         }
                         match self.reckoned_step(run, to, &mut gated, &mut step_length) {
-                            Ok(m) => (direction, length) = (m.direction, m.length),
+                            Ok(m) => {
+                                (direction, length, reckoned) = (m.direction, m.length, true);
+                            }
                             Err(why) => break Some(why),
                         }
                     } else {
@@ -1091,6 +1103,7 @@ impl<'m> Navigator<'m> {
                 step: steps,
                 signal,
                 kind,
+                reckoned,
                 parallax_deg: parallax.map(f64::to_degrees),
                 direction_deg: wrap_pi(heading.value + way).to_degrees(),
                 heading_deg: heading.value.to_degrees(),
@@ -1199,14 +1212,11 @@ impl<'m> Navigator<'m> {
             ));
         }
         *step_length = self.config.step;
-        Ok(Move {
-            direction: dy.atan2(dx),
-            length: (dx.hypot(dy) / self.config.step).min(1.0),
-            kind: None,
-            home_magnitude: None,
-            parallax: None,
-            signal: self.config.signal,
-        })
+        Ok(Move::reckoned(
+            [dx, dy],
+            self.config.step,
+            self.config.signal,
+        ))
     }
 
     /// The sonar's recovery: backs the robot straight off by [`BACK_OFF`]

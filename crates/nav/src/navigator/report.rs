@@ -55,6 +55,9 @@ pub enum NavEvent {
         signal: HomingSignal,
         /// With the ALV: which of the paper's rules made the step.
         kind: Option<StepKind>,
+        /// Whether dead reckoning gave its direction (nothing verified, or
+        /// the images said "arrived" where odometry did not allow it).
+        reckoned: bool,
         /// With the essential matrix: the median parallax to the target, degrees.
         parallax_deg: Option<f64>,
         /// Its direction in the map's frame, degrees.
@@ -262,6 +265,9 @@ pub enum ArrivedBy {
     /// shorter than it is at the arrival radius from the place
     /// ([`crate::NavMap::stable_gradient`]).
     HomeVector,
+    /// Nothing verified, and dead reckoning put the robot at the place
+    /// ([`crate::NavConfig::dead_reckoning`]).
+    Odometry,
 }
 
 /// The account of one navigation.

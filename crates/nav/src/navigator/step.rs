@@ -41,6 +41,9 @@ pub(super) struct StepInput<'a> {
     pub features: &'a [Feature],
     /// The heading, radians, in the map's frame (see [`crate::heading`]).
     pub heading: f64,
+    /// Where dead reckoning puts the target from the robot, map frame,
+    /// metres (east, north), when it runs and the target has a pose.
+    pub reckoned: Option<[f64; 2]>,
     /// The run's seeded random numbers (the paper's random steps).
     pub rng: &'a mut ChaCha8Rng,
 }
@@ -60,6 +63,8 @@ pub(super) struct Move {
     pub parallax: Option<f64>,
     /// The signal that made the step.
     pub signal: HomingSignal,
+    /// Whether dead reckoning gave the direction.
+    pub reckoned: bool,
 }
 
 impl Move {
@@ -72,6 +77,22 @@ impl Move {
             home_magnitude: s.home.map(|h| h.magnitude()),
             parallax: None,
             signal,
+            reckoned: false,
+        }
+    }
+
+    /// A whole step (or what is left of it, of the nominal `step` metres)
+    /// along `to`, the way to where dead reckoning puts the place.
+    pub(super) fn reckoned(to: [f64; 2], step: f64, signal: HomingSignal) -> Self {
+        let distance = to[0].hypot(to[1]);
+        Move {
+            direction: to[1].atan2(to[0]),
+            length: (distance / step).min(1.0),
+            kind: None,
+            home_magnitude: None,
+            parallax: None,
+            signal,
+            reckoned: true,
         }
     }
 }
@@ -172,17 +193,33 @@ impl AtPlace {
 /// The direction to the place from the essential matrix of the panorama
 /// against the place's signature; arrived when nearly every match is
 /// explained without a baseline ([`AtPlace`]). A step without a verified
-/// match is the ALV's.
+/// match heads for where dead reckoning puts the place, when it runs and
+/// the leg allows it ([`DeadReckoning`]), and is the ALV's otherwise.
 pub(super) struct EssentialStep {
     arrival: AtPlace,
+    reckoning: Option<DeadReckoning>,
     fallback: AlvStep,
 }
 
+/// How a step that nothing verified follows dead reckoning.
+#[derive(Debug, Clone, Copy)]
+pub(super) struct DeadReckoning {
+    /// The nominal step, metres.
+    pub step: f64,
+    /// Arrived when dead reckoning puts the place this near, metres.
+    pub within: f64,
+}
+
 impl EssentialStep {
-    /// Homing to the leg's place, arrived by `arrival`; `fallback` when
-    /// nothing verifies.
-    pub fn new(arrival: AtPlace, fallback: AlvStep) -> Self {
-        Self { arrival, fallback }
+    /// Homing to the leg's place, arrived by `arrival`; by `reckoning` (when
+    /// given and dead reckoning runs), else by `fallback`, when nothing
+    /// verifies.
+    pub fn new(arrival: AtPlace, reckoning: Option<DeadReckoning>, fallback: AlvStep) -> Self {
+        Self {
+            arrival,
+            reckoning,
+            fallback,
+        }
     }
 }
 
@@ -193,7 +230,17 @@ impl StepSource for EssentialStep {
 
     fn step(&mut self, input: StepInput<'_>) -> Result<Decision, NavError> {
         let Some(h) = input.evidence.and_then(|e| e.verified.as_ref()) else {
-            return self.fallback.step(input);
+            return match (self.reckoning, input.reckoned) {
+                (Some(r), Some(to)) if to[0].hypot(to[1]) < r.within => {
+                    Ok(Decision::Arrived(ArrivedBy::Odometry))
+                }
+                (Some(r), Some(to)) => Ok(Decision::Move(Move::reckoned(
+                    to,
+                    r.step,
+                    HomingSignal::Essential,
+                ))),
+                _ => self.fallback.step(input),
+            };
         };
         if self.arrival.holds(h) {
             return Ok(Decision::Arrived(ArrivedBy::Geometry));
@@ -205,6 +252,7 @@ impl StepSource for EssentialStep {
             home_magnitude: None,
             parallax: Some(h.parallax),
             signal: HomingSignal::Essential,
+            reckoned: false,
         }))
     }
 }
@@ -341,6 +389,9 @@ pub(super) struct Leg<'a> {
     pub max_empty_in_row: u32,
     /// For the stable ALV: the map's model and the place's snapshot.
     pub stable: Option<StableLeg>,
+    /// For the essential signal: how a step that nothing verified follows
+    /// dead reckoning (`None`: by the ALV).
+    pub dead_reckoning: Option<DeadReckoning>,
 }
 
 /// What the stable ALV homes with on one leg.
@@ -384,6 +435,91 @@ pub(super) fn for_leg(signal: HomingSignal, leg: Leg<'_>) -> Result<Box<dyn Step
             signal,
             controller: HomingController::new(leg.max_empty_in_row),
         }),
-        HomingSignal::Essential => Box::new(EssentialStep::new(leg.arrival, alv)),
+        HomingSignal::Essential => {
+            Box::new(EssentialStep::new(leg.arrival, leg.dead_reckoning, alv))
+        }
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use cataglyph_core::Bearing;
+    use rand::SeedableRng;
+
+    /// Three landmarks round the robot, turned by `turn` radians.
+    fn ring(turn: f64) -> Snapshot {
+        let bearings = [0.0, 1.0, 2.5]
+            .iter()
+            .map(|a| Bearing::new(turn + a, 0.0))
+            .collect();
+        Snapshot::new(bearings, 0.0)
+    }
+
+    fn essential(reckoning: Option<DeadReckoning>) -> EssentialStep {
+        let arrival = AtPlace {
+            rule: ArrivalRule::default(),
+            parallax: 1f64.to_radians(),
+        };
+        EssentialStep::new(arrival, reckoning, AlvStep::new(ring(0.0), "p", 5))
+    }
+
+    /// The step of `source` with nothing verified (no evidence), the
+    /// current view `ring(0.3)` and dead reckoning's `reckoned`.
+    fn unverified(source: &mut EssentialStep, reckoned: Option<[f64; 2]>) -> Decision {
+        let current = ring(0.3);
+        let mut rng = ChaCha8Rng::seed_from_u64(7);
+        source
+            .step(StepInput {
+                evidence: None,
+                current: &current,
+                features: &[],
+                heading: 0.0,
+                reckoned,
+                rng: &mut rng,
+            })
+            .unwrap()
+    }
+
+    const RECKONING: DeadReckoning = DeadReckoning {
+        step: 0.25,
+        within: 0.07,
+    };
+
+    #[test]
+    fn nothing_verified_heads_for_where_dead_reckoning_puts_the_place() {
+        let mut source = essential(Some(RECKONING));
+        let Decision::Move(m) = unverified(&mut source, Some([0.6, 0.8])) else {
+            panic!("a move");
+        };
+        assert!(m.reckoned && m.kind.is_none());
+        assert!((m.direction - 0.8f64.atan2(0.6)).abs() < 1e-12);
+        assert_eq!(m.length, 1.0, "a whole step: the place is a metre off");
+        assert_eq!(m.signal, HomingSignal::Essential);
+        // What is left of a step, when the place is nearer than one.
+        let Decision::Move(m) = unverified(&mut source, Some([0.0, -0.1])) else {
+            panic!("a move");
+        };
+        assert!((m.length - 0.4).abs() < 1e-12 && m.direction < 0.0);
+        // Within the arrival step: arrived, for the confirmation to judge.
+        assert!(matches!(
+            unverified(&mut source, Some([0.05, 0.02])),
+            Decision::Arrived(ArrivedBy::Odometry)
+        ));
+    }
+
+    #[test]
+    fn without_dead_reckoning_the_step_is_the_alvs() {
+        for (reckoning, reckoned) in [(None, Some([0.6, 0.8])), (Some(RECKONING), None)] {
+            let mut source = essential(reckoning);
+            let Decision::Move(m) = unverified(&mut source, reckoned) else {
+                panic!("a move");
+            };
+            assert!(
+                !m.reckoned && m.kind.is_some(),
+                "{reckoning:?} {reckoned:?}"
+            );
+            assert_eq!(m.signal, HomingSignal::Alv);
+        }
+    }
 }
