@@ -154,9 +154,9 @@ fn the_stable_alv_returns_more_often_than_the_alv_in_the_square_room() {
 /// mirror grid (10 x 17 at 0.3 m, 170 places, built as docs/evaluation.md
 /// says), one start per ring (921 on free floor), with the flat-world model
 /// of the navigation's default: at least 0.95 (measured 2026-12-22: 916 of
-/// 921, 0.995).
+/// 921, 0.995; this test 0.995 in 659 s).
 #[test]
-#[ignore = "a measurement for docs/evaluation.md (about 20 minutes in release); make eval-catchment"]
+#[ignore = "a measurement for docs/evaluation.md (about 11 minutes in release); make eval-catchment"]
 fn return_ratio_in_vardy_lab() {
     let dir = temp("catchment-vardy");
     let grid = common::mirror_grid(&dir, 10, 17, 0.3);
