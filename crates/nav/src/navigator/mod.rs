@@ -542,10 +542,9 @@ impl<'m> Navigator<'m> {
     /// that is farther ([`OdometryGate`]).
     fn implausible(&self, run: &Run<'_, '_>, place: PlaceId) -> Option<(f64, f64)> {
         let gate = self.config.odometry_gate?;
-        let r = run.reckoning?;
-        let pose = self.map.place(place)?.pose?;
-        let off = (pose.x - r.at[0]).hypot(pose.y - r.at[1]);
-        let allowed = gate.allowed(r.travelled);
+        let [dx, dy] = self.reckoned_to(run, place)?;
+        let off = dx.hypot(dy);
+        let allowed = gate.allowed(run.reckoning?.travelled);
         (off > allowed).then_some((off, allowed))
     }
 
@@ -567,6 +566,13 @@ impl<'m> Navigator<'m> {
     /// The map's pose of `place`.
     fn pose(&self, place: PlaceId) -> Option<Pose2> {
         self.map.place(place).and_then(|p| p.pose)
+    }
+
+    /// Where dead reckoning puts `place` from the robot, map frame, metres,
+    /// when it runs and the place has a pose.
+    fn reckoned_to(&self, run: &Run<'_, '_>, place: PlaceId) -> Option<[f64; 2]> {
+        let (r, pose) = run.reckoning.zip(self.pose(place))?;
+        Some([pose.x - r.at[0], pose.y - r.at[1]])
     }
 
     fn check_time(&self, run: &Run<'_, '_>) -> Result<(), NavError> {
@@ -967,16 +973,13 @@ impl<'m> Navigator<'m> {
             run.reckon();
             let bearings: Vec<Bearing> = obs.features.iter().map(|f| f.bearing).collect();
             let current = Snapshot::new(in_band(&bearings, band), heading.value);
-            let reckoned = run
-                .reckoning
-                .zip(self.pose(to))
-                .map(|(r, p)| [p.x - r.at[0], p.y - r.at[1]]);
+            let to_place = self.reckoned_to(run, to);
             let decided = source.step(StepInput {
                 evidence: evidence.as_ref(),
                 current: &current,
                 features: &obs.features,
                 heading: heading.value,
-                reckoned,
+                reckoned: to_place,
                 rng: &mut run.rng,
             })?;
             let Move {
@@ -994,7 +997,7 @@ impl<'m> Navigator<'m> {
                     break None;
                 }
                 Decision::Arrived(_) => {
-                    match self.reckoned_step(run, to, &mut gated, &mut step_length) {
+                    match self.reckoned_step(to_place, &mut gated, &mut step_length) {
                         Ok(m) => m,
                         Err(why) => break Some(why),
                     }
@@ -1015,7 +1018,7 @@ impl<'m> Navigator<'m> {
                             arrived_by = Some(ArrivedBy::Step);
                             break None;
                         }
-                        match self.reckoned_step(run, to, &mut gated, &mut step_length) {
+                        match self.reckoned_step(to_place, &mut gated, &mut step_length) {
                             Ok(m) => {
                                 (direction, length, reckoned) = (m.direction, m.length, true);
                             }
@@ -1192,18 +1195,18 @@ impl<'m> Navigator<'m> {
     /// (or what is left) towards where odometry puts the place, the halving
     /// begun again. A leg fails after [`MAX_GATED_ARRIVALS`] of them: the
     /// images keep saying "arrived" where odometry says the robot is not.
+    /// `to_place`: where dead reckoning puts the place
+    /// ([`Self::reckoned_to`]).
     fn reckoned_step(
         &self,
-        run: &Run<'_, '_>,
-        to: PlaceId,
+        to_place: Option<[f64; 2]>,
         gated: &mut u32,
         step_length: &mut f64,
     ) -> Result<Move, String> {
         *gated += 1;
-        let (Some(r), Some(pose)) = (run.reckoning, self.pose(to)) else {
+        let Some([dx, dy]) = to_place else {
             return Err("odometry did not allow the arrival".into());
         };
-        let (dx, dy) = (pose.x - r.at[0], pose.y - r.at[1]);
         if *gated > MAX_GATED_ARRIVALS {
             return Err(format!(
                 "the images said \"arrived\" {} times where odometry puts the robot {:.2} m from the place",
