@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # Issue 17's rooms: renders each room's grid (docs/worlds.md), builds its map
-# (--strict: every place standable), and runs the navigation benchmark in the
+# (--skip-unreachable: without the places the robot cannot use, the box
+# yard's walled-in 2_2), and runs the navigation benchmark in the
 # room and in its -changed variant (the map from the original).
 # Usage: scripts/eval-rooms.sh [RUNS] [OUT_DIR] [EVAL_FLAG...]
 #   (default 20, target/eval-rooms; needs a release build). Flags after the
@@ -16,8 +17,8 @@ bin=./target/release/cataglyph
 mkdir -p "$out"
 room() { # name grid-args...
   local name=$1; shift
-  [ -f "$out/$name/dataset.json" ] || $bin render grid --world "$name" "$@" --strict --out "$out/$name"
-  [ -f "$out/$name.sqlite" ] || $bin map build --dataset "$out/$name" --out "$out/$name.sqlite" --detector mser --edges grid --strict
+  [ -f "$out/$name/dataset.json" ] || $bin render grid --world "$name" "$@" --out "$out/$name"
+  [ -f "$out/$name.sqlite" ] || $bin map build --dataset "$out/$name" --out "$out/$name.sqlite" --detector mser --edges grid --skip-unreachable
   for world in "$name" "$name-changed"; do
     echo "## $world"
     local file="$out/$world${tag:+-$tag}"

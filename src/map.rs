@@ -99,12 +99,14 @@ pub struct BuildArgs {
     /// Worker threads for the feature extraction (default: all cores).
     #[arg(long)]
     threads: Option<usize>,
-    /// Refuse a rendered data set with a place where the robot cannot
-    /// stand (closer to a wall or a box than its radius) instead of warning.
+    /// Refuse a rendered data set with a place that the robot cannot use
+    /// (closer to a wall or a box than its radius, or walled in: no way
+    /// from it to another place keeps the avoidance's clearance) instead of
+    /// warning.
     #[arg(long, conflicts_with = "skip_unreachable")]
     strict: bool,
-    /// Leave out the places of a rendered data set where the robot cannot
-    /// stand (each one named in a warning).
+    /// Leave out the places of a rendered data set that the robot cannot
+    /// use (each one named in a warning).
     #[arg(long)]
     skip_unreachable: bool,
 }

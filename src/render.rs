@@ -54,8 +54,9 @@ pub enum RenderCommand {
         heading: f64,
         #[command(flatten)]
         camera: CameraArgs,
-        /// Refuse a grid with a place where the robot cannot stand (closer to
-        /// a wall or a box than its radius) instead of warning.
+        /// Refuse a grid with a place that the robot cannot use (closer to a
+        /// wall or a box than its radius, or walled in: no way from it to
+        /// another place keeps the avoidance's clearance) instead of warning.
         #[arg(long)]
         strict: bool,
         /// Output folder.

@@ -299,10 +299,11 @@ fn bad_input_is_one_clear_line() {
 
 /// Issue 17's presets and their `-changed` variants: each loads, renders
 /// its documented grid (docs/worlds.md) with every place clear of walls and
-/// boxes by more than the robot's radius (`--strict`), and each variant
-/// differs from its room in its boxes and its light.
+/// boxes by more than the robot's radius and joined to the others
+/// (`--strict`), but for the box yard's middle place, which its blocks wall
+/// in, and each variant differs from its room in its boxes and its light.
 #[test]
-fn the_harder_rooms_render_their_grids_with_every_place_standable() {
+fn the_harder_rooms_render_their_grids_but_the_walled_in_place() {
     let dir = temp("harder-rooms");
     for (name, grid) in common::HARDER_ROOMS {
         for world in [name.to_string(), format!("{name}-changed")] {
@@ -321,12 +322,21 @@ fn the_harder_rooms_render_their_grids_with_every_place_standable() {
                 out.to_str().unwrap(),
             ]);
             let o = cataglyph(&args);
-            assert!(
-                o.status.success(),
-                "{world}: {}",
-                String::from_utf8_lossy(&o.stderr)
-            );
-            assert!(!String::from_utf8_lossy(&o.stderr).contains("warning"));
+            let err = String::from_utf8_lossy(&o.stderr);
+            if world == "box-yard" {
+                // Its ways out pass between blocks 0.51 m apart, narrower
+                // than the robot and the room the avoidance keeps.
+                assert!(!o.status.success());
+                assert!(
+                    err.contains("1 of the grid's places are unreachable")
+                        && err.contains("place 2_2 at (3.00, 3.00) is walled in"),
+                    "{err}"
+                );
+                assert!(!out.exists(), "refused before the first image");
+            } else {
+                assert!(o.status.success(), "{world}: {err}");
+                assert!(!err.contains("warning"), "{world}: {err}");
+            }
         }
         let base = cataglyph_render::presets::load(name).unwrap();
         let changed = cataglyph_render::presets::load(&format!("{name}-changed")).unwrap();

@@ -636,8 +636,8 @@ fn with_the_sonar_a_robot_in_a_pocket_backs_off() {
 
 /// One of issue 17's rooms (`docs/worlds.md`), rendered and built as
 /// `scripts/eval-rooms.sh` renders and builds it (its documented grid,
-/// MSER, every place standable), opened in `world` (the room or its
-/// changed variant).
+/// MSER, without the places the robot cannot use: the box yard's walled-in
+/// 2_2), opened in `world` (the room or its changed variant).
 fn room(name: &str, world: &str) -> Lab {
     room_built(name, world, &[])
 }
@@ -648,11 +648,9 @@ fn room_built(name: &str, world: &str, flags: &[&str]) -> Lab {
         .iter()
         .find(|r| r.0 == name)
         .unwrap_or_else(|| panic!("{name} is not one of the rooms"));
-    let mut render = grid_flags.to_vec();
-    render.push("--strict");
-    let mut build = vec!["--strict"];
+    let mut build = vec!["--skip-unreachable"];
     build.extend(flags);
-    built(name, world, &render, &build)
+    built(name, world, grid_flags, &build)
 }
 
 /// A map of the preset `name` rendered on a grid (`render grid` with
@@ -1085,16 +1083,16 @@ fn twenty_navigations_in_each_harder_room() {
 /// The same rooms with the sonar on (the default): no drive ends against an
 /// obstacle, and the goals are reached at least as often as
 /// docs/evaluation.md reports (the issue's 19 and 17 of 20 are met in the
-/// plain room, the tiled hall, the office and their changed variants; not
-/// in the box yard, whose middle place is wedged between its blocks, and
-/// the changed box yard, whose light leaves too little to match).
+/// plain room, the tiled hall, the office, the box yard without its
+/// walled-in middle place and their changed variants, but not in the
+/// changed box yard, whose light leaves too little to match).
 #[test]
 #[ignore = "a measurement for docs/evaluation.md (about 45 minutes); make eval-navigation"]
 fn twenty_navigations_in_each_harder_room_with_the_sonar() {
     for (lab, least) in harder_rooms([
         ("plain-room", 20, 20),
         ("tiled-hall", 20, 18),
-        ("box-yard", 18, 8),
+        ("box-yard", 20, 9),
         ("office", 20, 20),
     ]) {
         let options = NavEvalOptions {
@@ -1113,7 +1111,8 @@ fn twenty_navigations_in_each_harder_room_with_the_sonar() {
 /// four more goals on the room's local map than on its linear one (3 and 9
 /// when measured, `docs/evaluation.md`, "Levels against the local mean";
 /// 8 and 12 since an unverified essential step follows dead reckoning,
-/// "Dead reckoning where nothing verifies").
+/// "Dead reckoning where nothing verifies"; 9 and 15 since the walled-in
+/// 2_2 is left out of the map, "Places the robot cannot leave").
 #[test]
 #[ignore = "a measurement for docs/evaluation.md (about 20 minutes); make eval-navigation"]
 fn local_levels_reach_more_goals_under_the_changed_light() {

@@ -61,12 +61,13 @@ pub struct BuildOptions {
     pub photometric: Photometric,
     /// Worker threads for the feature extraction (`None`: all cores).
     pub threads: Option<usize>,
-    /// What to do with a place of a rendered data set where the robot
-    /// cannot stand (closer to a wall or a box than its radius).
+    /// What to do with a place of a rendered data set that the robot cannot
+    /// use (closer to a wall or a box than its radius, or walled in:
+    /// [`crate::world::unreachable_places`]).
     pub unreachable: Unreachable,
 }
 
-/// What `map build` does with a place where the robot cannot stand.
+/// What `map build` does with a place that the robot cannot use.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Unreachable {
     /// Keep it, with a warning (the default).
@@ -213,7 +214,7 @@ struct Source {
     posed: bool,
 }
 
-/// The places of a rendered data set where the robot cannot stand, by
+/// The places of a rendered data set that the robot cannot use, by
 /// `what`: warnings (a place left out says so), or the refusal. A data set
 /// of other images, or whose world cannot be loaded here, is not checked
 /// (a warning says why for the latter).
@@ -228,7 +229,7 @@ fn standing(dir: &Path, source: &mut Source, what: Unreachable) -> Result<Vec<St
         Ok((w, _)) => w,
         Err(e) => {
             return Ok(vec![format!(
-                "where the robot can stand is not checked: {e:#}"
+                "which places the robot can use is not checked: {e:#}"
             )])
         }
     };

@@ -151,6 +151,125 @@ impl Floorplan {
             .filter_map(|o| o.ray(x, y, dx, dy))
             .fold(walls, f64::min)
     }
+
+    /// Where a disc of `radius` metres fits on this floor, sampled on a
+    /// square grid of `cell` metres (coarser where the room would need more
+    /// than [`FreeSpace::MAX_CELLS`] cells), split into the regions the disc
+    /// can move between without touching a wall or an obstacle.
+    pub fn free_space(&self, radius: f64, cell: f64) -> Result<FreeSpace, SimRobotError> {
+        if !(radius.is_finite() && radius >= 0.0 && cell.is_finite() && cell > 0.0) {
+            return Err(SimRobotError::Config(format!(
+                "free space of a disc of radius {radius} m on cells of {cell} m: the radius must be at least 0 and the cell positive"
+            )));
+        }
+        let area = self.width * self.length;
+        let cell = cell.max((area / FreeSpace::MAX_CELLS as f64).sqrt());
+        let nx = ((self.width / cell).ceil() as usize).max(1);
+        let ny = ((self.length / cell).ceil() as usize).max(1);
+        let centre = |k: usize| (k as f64 + 0.5) * cell;
+        let mut region: Vec<u32> = (0..nx * ny)
+            .map(|k| {
+                let fits = self.clearance(centre(k % nx), centre(k / nx)) >= radius;
+                if fits {
+                    UNLABELLED
+                } else {
+                    BLOCKED
+                }
+            })
+            .collect();
+        // Flood fill, four neighbours: the disc slides between adjacent
+        // cells where it fits at both.
+        let mut next = 0u32;
+        let mut stack = Vec::new();
+        for seed in 0..region.len() {
+            if region[seed] != UNLABELLED {
+                continue;
+            }
+            region[seed] = next;
+            stack.push(seed);
+            while let Some(k) = stack.pop() {
+                let (i, j) = (k % nx, k / nx);
+                let around = [
+                    (i > 0).then(|| k - 1),
+                    (i + 1 < nx).then(|| k + 1),
+                    (j > 0).then(|| k - nx),
+                    (j + 1 < ny).then(|| k + nx),
+                ];
+                for n in around.into_iter().flatten() {
+                    if region[n] == UNLABELLED {
+                        region[n] = next;
+                        stack.push(n);
+                    }
+                }
+            }
+            next += 1;
+        }
+        Ok(FreeSpace {
+            cell,
+            nx,
+            ny,
+            region,
+        })
+    }
+}
+
+/// A cell where the disc does not fit.
+const BLOCKED: u32 = u32::MAX;
+/// A cell where it fits, not yet given its region.
+const UNLABELLED: u32 = u32::MAX - 1;
+
+/// Where a disc fits on a floor ([`Floorplan::free_space`]): a grid of
+/// cells, each in a region of the cells the disc can slide between, or
+/// blocked.
+#[derive(Debug, Clone)]
+pub struct FreeSpace {
+    cell: f64,
+    nx: usize,
+    ny: usize,
+    region: Vec<u32>,
+}
+
+impl FreeSpace {
+    /// The most cells a free space is sampled on: a larger room gets
+    /// coarser cells.
+    pub const MAX_CELLS: usize = 4_000_000;
+
+    /// The side of a cell, metres.
+    pub fn cell(&self) -> f64 {
+        self.cell
+    }
+
+    /// The region of the free cell nearest (x, y), among the cells whose
+    /// centres lie within `reach` metres of it (and the cell under it);
+    /// `None` where the disc fits at none of them.
+    pub fn region_near(&self, x: f64, y: f64, reach: f64) -> Option<u32> {
+        if !(x.is_finite() && y.is_finite()) {
+            return None;
+        }
+        let reach = if reach.is_finite() {
+            reach.max(0.0)
+        } else {
+            0.0
+        };
+        let index = |v: f64, n: usize| ((v / self.cell).floor().max(0.0) as usize).min(n - 1);
+        let span = (reach / self.cell).ceil() as usize + 1;
+        let (ci, cj) = (index(x, self.nx), index(y, self.ny));
+        let mut best: Option<(f64, u32)> = None;
+        for j in cj.saturating_sub(span)..(cj + span + 1).min(self.ny) {
+            for i in ci.saturating_sub(span)..(ci + span + 1).min(self.nx) {
+                let r = self.region[j * self.nx + i];
+                if r == BLOCKED {
+                    continue;
+                }
+                let d = ((i as f64 + 0.5) * self.cell - x).hypot((j as f64 + 0.5) * self.cell - y);
+                let under = i == ci && j == cj;
+                if (under || d <= reach) && best.is_none_or(|(b, _)| d < b) {
+                    best = Some((d, r));
+                }
+            }
+        }
+        best.map(|(_, r)| r)
+    }
 }
 
 #[cfg(test)]
@@ -226,5 +345,52 @@ mod tests {
         let plan = Floorplan::from_world(&world, 1.0).unwrap();
         assert!(plan.clearance(2.0, 1.7) > 1.0);
         assert!(Floorplan::from_world(&world, f64::NAN).is_err());
+    }
+
+    /// Two boxes across the square room with a gap between them: a disc
+    /// passes the gap only when it is narrower than the gap, and the cells
+    /// on either side are one region or two accordingly.
+    #[test]
+    fn free_space_splits_where_a_gap_is_narrower_than_the_disc() {
+        let mut world = presets::load("square-room").unwrap();
+        let (w, l) = (world.room.width, world.room.length);
+        let grey = Surface::Color { color: 0.5 };
+        let wall = |name: &str, y0: f64, y1: f64| Block {
+            name: name.into(),
+            center: [w / 2.0, (y0 + y1) / 2.0],
+            size: [0.2, y1 - y0, 1.0],
+            z: 0.0,
+            yaw_deg: 0.0,
+            sides: grey.clone(),
+            top: grey.clone(),
+            faces: Default::default(),
+        };
+        // A 0.5 m gap in a partition across the room.
+        let gap = (l / 2.0 - 0.25, l / 2.0 + 0.25);
+        world.boxes = vec![wall("below", 0.0, gap.0), wall("above", gap.1, l)];
+        let plan = Floorplan::from_world(&world, 1.0).unwrap();
+        let (west, east) = ((w / 4.0, l / 2.0), (3.0 * w / 4.0, l / 2.0));
+        for (radius, apart) in [(0.2, false), (0.3, true)] {
+            let free = plan.free_space(radius, 0.02).unwrap();
+            let a = free.region_near(west.0, west.1, 0.0).unwrap();
+            let b = free.region_near(east.0, east.1, 0.0).unwrap();
+            assert_eq!(a != b, apart, "radius {radius}");
+        }
+        // Inside a box the disc does not fit; within reach of free cells it
+        // does, and the nearest decides.
+        let free = plan.free_space(0.2, 0.02).unwrap();
+        assert_eq!(free.region_near(w / 2.0, 0.5, 0.0), None);
+        assert_eq!(
+            free.region_near(w / 2.0 - 0.05, 0.5, 0.3),
+            free.region_near(west.0, 0.5, 0.0)
+        );
+        assert_eq!(free.region_near(w / 2.0 - 0.05, 0.5, 0.2), None);
+        assert_eq!(free.region_near(f64::NAN, 1.0, 1.0), None);
+        // Bad settings are errors; a huge cell count is coarsened.
+        assert!(plan.free_space(-0.1, 0.02).is_err());
+        assert!(plan.free_space(0.2, 0.0).is_err());
+        assert!(plan.free_space(0.2, f64::NAN).is_err());
+        let coarse = plan.free_space(0.2, 1e-6).unwrap();
+        assert!(coarse.cell() >= (w * l / FreeSpace::MAX_CELLS as f64).sqrt());
     }
 }

@@ -58,7 +58,7 @@ pub use config::{
     CompassNoise, OdometryNoise, SimFaults, SimRobotConfig, PIONEER_MAX_SPEED,
     PIONEER_MAX_TURN_RATE,
 };
-pub use floorplan::Floorplan;
+pub use floorplan::{Floorplan, FreeSpace};
 pub use sonar::{SimSonar, SonarNoise, BEAM_RAYS};
 
 use cataglyph_render::WorldError;
