@@ -156,6 +156,11 @@ pub struct LoopArgs {
     /// may put it at.
     #[arg(long)]
     no_odometry_gate: bool,
+    /// With `--homing essential`: steer by a verified direction even where
+    /// it points away from where odometry puts the place (by default such
+    /// a step follows dead reckoning instead).
+    #[arg(long)]
+    no_direction_gate: bool,
     /// With `--homing alv-stable`: arrive by the verified geometry alone, not
     /// also when the home vector is shorter than it is at the arrival step
     /// from the place.
@@ -182,7 +187,12 @@ impl LoopArgs {
         NavConfig {
             signal,
             arrival_rule: self.arrival,
-            odometry_gate: (!self.no_odometry_gate).then(OdometryGate::default),
+            odometry_gate: (!self.no_odometry_gate).then(|| OdometryGate {
+                direction_margin: OdometryGate::default()
+                    .direction_margin
+                    .filter(|_| !self.no_direction_gate),
+                ..OdometryGate::default()
+            }),
             home_vector_arrival: !self.no_home_vector_arrival,
             dead_reckoning: !self.no_dead_reckoning,
             recovery: if self.no_recovery {

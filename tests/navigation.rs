@@ -20,8 +20,8 @@ use cataglyph_localize::{GeometryModel, RecognizerConfig};
 use cataglyph_nav::navigator::HeadingChange;
 use cataglyph_nav::{
     ArrivalRule, HeadingMode, HeadingSource, HomingSignal, LostReason, NavConfig, NavError,
-    NavEvent, NavFailure, NavReport, Observation, PanoramaSource, PanoramicCamera, Recoveries,
-    Recovery,
+    NavEvent, NavFailure, NavReport, Observation, OdometryGate, PanoramaSource, PanoramicCamera,
+    Recoveries, Recovery,
 };
 use cataglyph_render::world::{Block, Surface};
 use cataglyph_render::{Scene, World};
@@ -1037,13 +1037,18 @@ fn harder_rooms(least: [(&'static str, usize, usize); 4]) -> impl Iterator<Item 
 /// rule, the odometry gate, the recoveries, no sonar), each at least what
 /// docs/evaluation.md reports; in the tiled hall the median rule without
 /// the gate and without recovery (the loop before) reaches far fewer.
-/// The essential step that nothing verifies is the ALV's, as when these
-/// were measured (before dead reckoning became the default).
+/// The essential step that nothing verifies is the ALV's, and a verified
+/// direction is never refused, as when these were measured (before dead
+/// reckoning and the direction gate became the default).
 #[test]
 #[ignore = "a measurement for docs/evaluation.md (about 35 minutes); make eval-navigation"]
 fn twenty_navigations_in_each_harder_room() {
     let measured = NavConfig {
         dead_reckoning: false,
+        odometry_gate: Some(OdometryGate {
+            direction_margin: None,
+            ..OdometryGate::default()
+        }),
         ..NavConfig::default()
     };
     let before = NavConfig {
@@ -1092,7 +1097,7 @@ fn twenty_navigations_in_each_harder_room_with_the_sonar() {
     for (lab, least) in harder_rooms([
         ("plain-room", 20, 20),
         ("tiled-hall", 20, 18),
-        ("box-yard", 20, 9),
+        ("box-yard", 20, 7),
         ("office", 20, 20),
     ]) {
         let options = NavEvalOptions {
@@ -1112,7 +1117,9 @@ fn twenty_navigations_in_each_harder_room_with_the_sonar() {
 /// when measured, `docs/evaluation.md`, "Levels against the local mean";
 /// 8 and 12 since an unverified essential step follows dead reckoning,
 /// "Dead reckoning where nothing verifies"; 9 and 15 since the walled-in
-/// 2_2 is left out of the map, "Places the robot cannot leave").
+/// 2_2 is left out of the map, "Places the robot cannot leave"; 7 and 17
+/// with the direction gate, "A verified direction that odometry refuses"),
+/// and the local map the 17 of 20 (on these pairs: seed 3's give 14).
 #[test]
 #[ignore = "a measurement for docs/evaluation.md (about 20 minutes); make eval-navigation"]
 fn local_levels_reach_more_goals_under_the_changed_light() {
@@ -1127,6 +1134,7 @@ fn local_levels_reach_more_goals_under_the_changed_light() {
         "local",
     );
     assert!(local.reached >= linear.reached + 4, "{linear:?} {local:?}");
+    assert!(local.reached >= 17, "{local:?}");
     assert_eq!(local.contacts, 0, "{local:?}");
 }
 

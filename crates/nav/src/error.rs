@@ -221,9 +221,10 @@ pub enum ConfigProblem {
         /// The step, metres.
         step: f64,
     },
-    /// An odometry gate whose base is not a positive distance or whose part
-    /// per metre is negative.
-    #[error("the odometry gate needs a positive base and a part per metre of 0 or more")]
+    /// An odometry gate whose base is not a positive distance, whose part
+    /// per metre is negative, or whose direction margin is not an angle of
+    /// 0 to 180 degrees.
+    #[error("the odometry gate needs a positive base, a part per metre of 0 or more and a direction margin of 0 to 180 degrees")]
     OdometryGate,
     /// A last metre of recovery that is not a positive distance.
     #[error("the last metre of recovery must be a positive distance")]

@@ -80,19 +80,32 @@ impl std::str::FromStr for ArrivalRule {
 /// A claim beyond it is repeating texture matching a copy of itself (a
 /// facade, a tiled floor, equal shelves): the images cannot tell copies
 /// apart, odometry can.
+///
+/// The same disc bounds the way to a place: seen from farther than its
+/// radius, the place lies within the angle the disc subtends round the way
+/// to where odometry puts it, and a verified homing direction outside that
+/// angle by more than `direction_margin` (the direction's own error) is
+/// refused like a claim (the essential step then heads where dead
+/// reckoning puts the place).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct OdometryGate {
     /// Metres allowed at the place itself.
     pub base: f64,
     /// Metres allowed per metre driven.
     pub per_metre: f64,
+    /// Radians a verified direction may lie outside the disc's angle
+    /// (`None`: directions are not gated).
+    pub direction_margin: Option<f64>,
 }
 
 impl Default for OdometryGate {
+    /// Half a metre at the place, a tenth of what was driven, directions
+    /// within 30 degrees of the disc's angle.
     fn default() -> Self {
         Self {
             base: 0.5,
             per_metre: 0.1,
+            direction_margin: Some(30f64.to_radians()),
         }
     }
 }
@@ -101,6 +114,17 @@ impl OdometryGate {
     /// The distance allowed after `travelled` metres.
     pub fn allowed(&self, travelled: f64) -> f64 {
         self.base + self.per_metre * travelled
+    }
+
+    /// How far (radians) a verified direction to a place may turn off the
+    /// way `to` (metres, map frame) to where odometry puts it, after
+    /// `travelled` metres: the half-angle of the allowed disc round it and
+    /// the margin; `None` (any direction) where the disc holds the robot or
+    /// directions are not gated.
+    pub fn direction_allowed(&self, to: [f64; 2], travelled: f64) -> Option<f64> {
+        let margin = self.direction_margin?;
+        let (distance, allowed) = (to[0].hypot(to[1]), self.allowed(travelled));
+        (distance > allowed).then(|| (allowed / distance).asin() + margin)
     }
 }
 
@@ -285,7 +309,10 @@ impl NavConfig {
             return Err(ConfigProblem::Parallaxes.into());
         }
         if let Some(g) = self.odometry_gate {
-            if !(positive(g.base) && g.per_metre.is_finite() && g.per_metre >= 0.0) {
+            let margin = g
+                .direction_margin
+                .is_none_or(|m| (0.0..=std::f64::consts::PI).contains(&m));
+            if !(positive(g.base) && g.per_metre.is_finite() && g.per_metre >= 0.0 && margin) {
                 return Err(ConfigProblem::OdometryGate.into());
             }
         }
@@ -314,16 +341,21 @@ impl NavConfig {
 }
 
 #[cfg(test)]
-mod tests {
+pub(super) mod tests {
     use super::*;
     use cataglyph_core::PlaceId;
     use cataglyph_localize::essential::RelativePose;
     use cataglyph_localize::Coverage;
     use nalgebra::{Rotation3, Vector3};
 
-    /// A hypothesis of `inliers` of `matches` with these parallaxes
-    /// (degrees) and coverage.
-    fn hypothesis(median: f64, upper: f64, textured: u8, matched: u8) -> Hypothesis {
+    /// A hypothesis of 80 inliers of 100 matches with these parallaxes
+    /// (degrees) and coverage, the place straight ahead (direction 0).
+    pub(in crate::navigator) fn hypothesis(
+        median: f64,
+        upper: f64,
+        textured: u8,
+        matched: u8,
+    ) -> Hypothesis {
         Hypothesis {
             place: PlaceId(1),
             name: "p".into(),
@@ -375,18 +407,35 @@ mod tests {
         let g = OdometryGate::default();
         assert_eq!(g.allowed(0.0), g.base);
         assert!((g.allowed(2.0) - (g.base + 2.0 * g.per_metre)).abs() < 1e-12);
+        // Directions: from 1 m with half a metre allowed, 30 degrees of the
+        // disc and the margin; none where the disc holds the robot.
+        let m = g.direction_margin.unwrap();
+        let a = g.direction_allowed([0.0, -1.0], 0.0).unwrap();
+        assert!((a - (30f64.to_radians() + m)).abs() < 1e-12, "{a}");
+        assert!(g.direction_allowed([0.3, 0.3], 0.0).is_none());
+        assert!(g.direction_allowed([0.0, 3.0], 0.0).unwrap() < a);
+        let ungated = OdometryGate {
+            direction_margin: None,
+            ..g
+        };
+        assert!(ungated.direction_allowed([0.0, -1.0], 0.0).is_none());
         for bad in [
+            OdometryGate { base: 0.0, ..g },
             OdometryGate {
-                base: 0.0,
-                per_metre: 0.1,
-            },
-            OdometryGate {
-                base: 0.5,
                 per_metre: -0.1,
+                ..g
             },
             OdometryGate {
                 base: f64::NAN,
-                per_metre: 0.1,
+                ..g
+            },
+            OdometryGate {
+                direction_margin: Some(-0.1),
+                ..g
+            },
+            OdometryGate {
+                direction_margin: Some(f64::NAN),
+                ..g
             },
         ] {
             let config = NavConfig {

@@ -974,12 +974,19 @@ impl<'m> Navigator<'m> {
             let bearings: Vec<Bearing> = obs.features.iter().map(|f| f.bearing).collect();
             let current = Snapshot::new(in_band(&bearings, band), heading.value);
             let to_place = self.reckoned_to(run, to);
+            let direction_allowed = self
+                .config
+                .odometry_gate
+                .zip(to_place)
+                .zip(run.reckoning)
+                .and_then(|((g, r), at)| g.direction_allowed(r, at.travelled));
             let decided = source.step(StepInput {
                 evidence: evidence.as_ref(),
                 current: &current,
                 features: &obs.features,
                 heading: heading.value,
                 reckoned: to_place,
+                direction_allowed,
                 rng: &mut run.rng,
             })?;
             let Move {
@@ -990,6 +997,7 @@ impl<'m> Navigator<'m> {
                 parallax,
                 signal,
                 reckoned,
+                refused,
             } = match decided {
                 Decision::Arrived(by) if self.plausible(run, to, Claim::Arrival) => {
                     at_arrival = Some(obs);
@@ -1107,6 +1115,7 @@ impl<'m> Navigator<'m> {
                 signal,
                 kind,
                 reckoned,
+                refused_deg: refused.map(f64::to_degrees),
                 parallax_deg: parallax.map(f64::to_degrees),
                 direction_deg: wrap_pi(heading.value + way).to_degrees(),
                 heading_deg: heading.value.to_degrees(),

@@ -55,9 +55,13 @@ pub enum NavEvent {
         signal: HomingSignal,
         /// With the ALV: which of the paper's rules made the step.
         kind: Option<StepKind>,
-        /// Whether dead reckoning gave its direction (nothing verified, or
-        /// the images said "arrived" where odometry did not allow it).
+        /// Whether dead reckoning gave its direction (nothing verified, the
+        /// verified direction pointed where odometry cannot put the target,
+        /// or the images said "arrived" where odometry did not allow it).
         reckoned: bool,
+        /// The verified geometry's direction that odometry refused, degrees,
+        /// map frame (`direction_deg` is the one the step took instead).
+        refused_deg: Option<f64>,
         /// With the essential matrix: the median parallax to the target, degrees.
         parallax_deg: Option<f64>,
         /// Its direction in the map's frame, degrees.

@@ -15,7 +15,7 @@
 //!   the halved step stops at half the arrival step instead of ending the
 //!   leg, so that a reversal far from the place is not an arrival.
 
-use cataglyph_core::angle::wrap_pi;
+use cataglyph_core::angle::{angular_difference, wrap_pi};
 use cataglyph_core::stability::StabilityModel;
 use cataglyph_core::Feature;
 use cataglyph_homing::{
@@ -44,6 +44,9 @@ pub(super) struct StepInput<'a> {
     /// Where dead reckoning puts the target from the robot, map frame,
     /// metres (east, north), when it runs and the target has a pose.
     pub reckoned: Option<[f64; 2]>,
+    /// How far a verified direction may turn off the way to `reckoned`,
+    /// radians, when odometry bounds it ([`super::OdometryGate::direction_allowed`]).
+    pub direction_allowed: Option<f64>,
     /// The run's seeded random numbers (the paper's random steps).
     pub rng: &'a mut ChaCha8Rng,
 }
@@ -65,6 +68,9 @@ pub(super) struct Move {
     pub signal: HomingSignal,
     /// Whether dead reckoning gave the direction.
     pub reckoned: bool,
+    /// The verified direction that odometry refused, radians, map frame
+    /// (the step is dead reckoning's, or the ALV's, instead).
+    pub refused: Option<f64>,
 }
 
 impl Move {
@@ -78,6 +84,7 @@ impl Move {
             parallax: None,
             signal,
             reckoned: false,
+            refused: None,
         }
     }
 
@@ -93,6 +100,7 @@ impl Move {
             parallax: None,
             signal,
             reckoned: true,
+            refused: None,
         }
     }
 }
@@ -193,8 +201,11 @@ impl AtPlace {
 /// The direction to the place from the essential matrix of the panorama
 /// against the place's signature; arrived when nearly every match is
 /// explained without a baseline ([`AtPlace`]). A step without a verified
-/// match heads for where dead reckoning puts the place, when it runs and
-/// the leg allows it ([`DeadReckoning`]), and is the ALV's otherwise.
+/// match, or whose verified direction odometry refuses (farther off the way
+/// to where dead reckoning puts the place than
+/// [`StepInput::direction_allowed`]), heads for where dead reckoning puts
+/// the place, when it runs and the leg allows it ([`DeadReckoning`]), and
+/// is the ALV's otherwise.
 pub(super) struct EssentialStep {
     arrival: AtPlace,
     reckoning: Option<DeadReckoning>,
@@ -229,31 +240,46 @@ impl StepSource for EssentialStep {
     }
 
     fn step(&mut self, input: StepInput<'_>) -> Result<Decision, NavError> {
-        let Some(h) = input.evidence.and_then(|e| e.verified.as_ref()) else {
-            return match (self.reckoning, input.reckoned) {
-                (Some(r), Some(to)) if to[0].hypot(to[1]) < r.within => {
-                    Ok(Decision::Arrived(ArrivedBy::Odometry))
-                }
-                (Some(r), Some(to)) => Ok(Decision::Move(Move::reckoned(
-                    to,
-                    r.step,
-                    HomingSignal::Essential,
-                ))),
-                _ => self.fallback.step(input),
-            };
-        };
-        if self.arrival.holds(h) {
-            return Ok(Decision::Arrived(ArrivedBy::Geometry));
+        let verified = input.evidence.and_then(|e| e.verified.as_ref());
+        let mut refused = None;
+        if let Some(h) = verified {
+            if self.arrival.holds(h) {
+                return Ok(Decision::Arrived(ArrivedBy::Geometry));
+            }
+            let direction = wrap_pi(h.direction + input.heading);
+            let off = input
+                .reckoned
+                .zip(input.direction_allowed)
+                .is_some_and(|(to, allowed)| {
+                    angular_difference(direction, to[1].atan2(to[0])) > allowed
+                });
+            if !off {
+                return Ok(Decision::Move(Move {
+                    direction,
+                    length: 1.0,
+                    kind: None,
+                    home_magnitude: None,
+                    parallax: Some(h.parallax),
+                    signal: HomingSignal::Essential,
+                    reckoned: false,
+                    refused: None,
+                }));
+            }
+            refused = Some(direction);
         }
-        Ok(Decision::Move(Move {
-            direction: wrap_pi(h.direction + input.heading),
-            length: 1.0,
-            kind: None,
-            home_magnitude: None,
-            parallax: Some(h.parallax),
-            signal: HomingSignal::Essential,
-            reckoned: false,
-        }))
+        let decision = match (self.reckoning, input.reckoned) {
+            (Some(r), Some(to)) if to[0].hypot(to[1]) < r.within => {
+                Decision::Arrived(ArrivedBy::Odometry)
+            }
+            (Some(r), Some(to)) => {
+                Decision::Move(Move::reckoned(to, r.step, HomingSignal::Essential))
+            }
+            _ => self.fallback.step(input)?,
+        };
+        Ok(match decision {
+            Decision::Move(m) => Decision::Move(Move { refused, ..m }),
+            other => other,
+        })
     }
 }
 
@@ -476,6 +502,7 @@ mod tests {
                 features: &[],
                 heading: 0.0,
                 reckoned,
+                direction_allowed: None,
                 rng: &mut rng,
             })
             .unwrap()
@@ -521,5 +548,47 @@ mod tests {
             );
             assert_eq!(m.signal, HomingSignal::Alv);
         }
+    }
+
+    /// A verified direction that points where odometry cannot put the
+    /// place (a wrong copy matched, or the geometry's sign) is refused:
+    /// the step heads where dead reckoning puts the place, and says what it
+    /// refused; within the allowed angle the geometry steers.
+    #[test]
+    fn odometry_refuses_a_verified_direction_away_from_the_place() {
+        let h = crate::navigator::config::tests::hypothesis(5.0, 8.0, 8, 8);
+        let evidence = PlaceEvidence {
+            landmarks: Vec::new(),
+            verified: Some(h),
+        };
+        let current = ring(0.3);
+        let mut rng = ChaCha8Rng::seed_from_u64(7);
+        let mut source = essential(Some(RECKONING));
+        let mut step = |reckoned: [f64; 2], allowed: Option<f64>| {
+            let Ok(Decision::Move(m)) = source.step(StepInput {
+                evidence: Some(&evidence),
+                current: &current,
+                features: &[],
+                heading: 0.0,
+                reckoned: Some(reckoned),
+                direction_allowed: allowed,
+                rng: &mut rng,
+            }) else {
+                panic!("a move");
+            };
+            m
+        };
+        // The geometry says east (0), odometry puts the place a metre west.
+        let allowed = Some(60f64.to_radians());
+        let m = step([-1.0, 0.0], allowed);
+        assert!(m.reckoned && m.refused == Some(0.0), "{:?}", m.refused);
+        assert!((m.direction.abs() - std::f64::consts::PI).abs() < 1e-12);
+        assert!(m.parallax.is_none());
+        // North-east is within the angle: the geometry's east stands.
+        let m = step([0.6, 0.6], allowed);
+        assert!(!m.reckoned && m.refused.is_none() && m.direction == 0.0);
+        // Without a bound on the way (the disc holds the robot): the same.
+        let m = step([-1.0, 0.0], None);
+        assert!(!m.reckoned && m.refused.is_none());
     }
 }
